@@ -1,0 +1,304 @@
+"""The syntax tree of a .tpa file (what :func:`tpadsl.parse.parse` returns).
+
+Plain frozen data: children are tuples, every node has a ``span``. Semantic meaning is given
+by :mod:`tpadsl.compile`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .span import Span
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Node:
+    span: Span
+
+
+# ---- expressions ------------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Num(Node):
+    value: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Str(Node):
+    value: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Vec(Node):
+    items: tuple
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Name(Node):
+    id: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Attr(Node):
+    obj: Node
+    name: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Index(Node):
+    obj: Node
+    index: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BinOp(Node):
+    op: str  # "+", "-", "*", "/", "+-"
+    left: Node
+    right: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Neg(Node):
+    operand: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Call(Node):
+    func: str
+    args: tuple
+    func_span: Span
+
+
+# ---- declarations -----------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Path(Node):
+    parts: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return ".".join(self.parts)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GrammarDecl(Node):
+    name: str
+    version: str | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Import(Node):
+    path: str
+    alias: str | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Const(Node):
+    name: str
+    expr: Node
+    override: bool = False
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Start(Node):
+    symbol: Path
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Domain(Node):
+    lo: Node
+    hi: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Count(Node):
+    """A child count distribution: ``[lo..hi]`` (uniform) or ``[n: w, ...]``."""
+
+    lo: int | None = None
+    hi: int | None = None
+    weights: tuple[tuple[int, float], ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ProdTerm(Node):
+    symbol: Path
+    repeat: str | None  # "+", "*", "?" or None
+    count: Count | None
+    prob: float | None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Production(Node):
+    lhs: Path
+    ops: tuple[str, ...]  # "all" / "opt", one per gap between terms
+    op_spans: tuple[Span, ...]
+    terms: tuple[ProdTerm, ...]
+    override: bool = False
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Label(Node):
+    name: str
+    weight: float | None
+    draw: bool  # "~" (random) or "=" (fixed value)
+    expr: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Case(Node):
+    """``when A, B { labels }``; ``parents`` is None for ``else``."""
+
+    parents: tuple[str, ...] | None
+    labels: tuple[Label, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Feature(Node):
+    name: str
+    title: str | None
+    type: str
+    type_span: Span
+    unit: str | None
+    given: Path | None
+    labels: tuple[Label, ...] = ()
+    cases: tuple[Case, ...] = ()
+    override: bool = False
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Attribute(Node):
+    name: str
+    title: str | None
+    features: tuple[Feature, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Bind(Node):
+    name: str
+    target: Path
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Remove(Node):
+    paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NodeDecl(Node):
+    name: Path
+    parent: Path | None
+    tags: tuple[str, ...]
+    items: tuple  # Attribute | Bind | Remove
+    mode: str = "define"  # "define" | "override" | "extend"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ExtendFeature(Node):
+    path: Path
+    labels: tuple[Label, ...] = ()
+    cases: tuple[Case, ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Role(Node):
+    name: str
+    pool: str
+    pool_span: Span
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Let(Node):
+    name: str
+    expr: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Operand(Node):
+    fixed: bool
+    expr: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Constraint(Node):
+    kind: str
+    kind_span: Span
+    operands: tuple[Operand, ...]
+    kwargs: tuple[tuple[str, Node, Span], ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Cond(Node):
+    key: str  # "relation" | "variant"
+    negate: bool
+    value: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Block(Node):
+    """``variant NAME @w {..}``, ``relation NAME @w {..}`` or ``when COND {..}``."""
+
+    kind: str  # "variant" | "relation" | "when"
+    name: str | None
+    weight: float | None
+    conds: tuple[Cond, ...]
+    items: tuple
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Dynamic(Node):
+    name: Path
+    items: tuple
+    mode: str = "define"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LexFeature(Node):
+    kind: str  # noun adjective adverb preposition complement
+    path: Path
+    words: tuple[tuple[str, tuple[str, ...], Span], ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LexVerb(Node):
+    model: Path
+    words: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LexRelation(Node):
+    relation: str
+    words: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LexMesh(Node):
+    mesh: str
+    words: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LexSilent(Node):
+    paths: tuple[Path, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Lexicon(Node):
+    entries: tuple
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimRule(Node):
+    family: str
+    quant: str | None  # "any" | "all" | None for "otherwise"
+    path: Path | None = None
+    labels: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Simulators(Node):
+    rules: tuple[SimRule, ...]
+    extend: bool = False
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Module(Node):
+    file: str
+    items: tuple
+    text: str = field(repr=False, default="")
