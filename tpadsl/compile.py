@@ -12,6 +12,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from .errors import (ErrorSink, TpaCycleError, TpaError, TpaNameError, TpaTypeEr
                      did_you_mean)
 from .exprs import Scope, is_random, resolve, walk
 from .loader import Definitions, Loader, lookup
+from .span import Span
 
 IR_VERSION = 1
 FEATURE_TYPES = {"real": "real", "int": "real", "vec3": "vec3", "dir": "vec3", "symbol": "str"}
@@ -37,7 +39,7 @@ class Program:
     sources: dict = field(default_factory=dict, compare=False, repr=False)
 
     def to_json(self, *, indent: int | None = 1) -> str:
-        return json.dumps(self.ir, indent=indent, ensure_ascii=False) + "\n"
+        return json.dumps(encode_ir(self.ir), indent=indent, ensure_ascii=False, allow_nan=False) + "\n"
 
     @classmethod
     def from_ir(cls, ir: dict) -> "Program":
@@ -46,15 +48,56 @@ class Program:
             raise SceneFormatError("not a tpadsl IR file")
         if ir.get("ir_version") != IR_VERSION:
             raise SceneFormatError(f"IR version {ir.get('ir_version')} is not supported (this tool reads {IR_VERSION})")
+        ir = decode_ir(ir)
         h = ir_hash(ir)
         if ir.get("hash") != h:
             raise SceneFormatError("IR content hash does not match: the file was edited or is corrupt")
         return cls(ir=ir, hash=h)
 
 
+def encode_nonfinite(v):
+    """JSON has no infinity: ±inf is written as the strings "inf" / "-inf"."""
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if isinstance(v, (list, tuple)):
+        return [encode_nonfinite(x) for x in v]
+    return v
+
+
+def decode_nonfinite(v):
+    if v == "inf" or v == "-inf":
+        return float(v)
+    if isinstance(v, list):
+        return [decode_nonfinite(x) for x in v]
+    return v
+
+
+def _map_ir(ir: dict, f) -> dict:
+    def walk(x):
+        if isinstance(x, dict):
+            if x.get("k") == "num":
+                return {**x, "v": f(x["v"])}
+            return {k: walk(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [walk(v) for v in x]
+        return x
+    out = walk(ir)
+    if "constants" in out:
+        out["constants"] = {k: f(v) for k, v in ir["constants"].items()}
+    return out
+
+
+def encode_ir(ir: dict) -> dict:
+    return _map_ir(ir, encode_nonfinite)
+
+
+def decode_ir(ir: dict) -> dict:
+    return _map_ir(ir, decode_nonfinite)
+
+
 def ir_hash(ir: dict) -> str:
-    body = {k: v for k, v in ir.items() if k != "hash"}
-    blob = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode()
+    body = {k: v for k, v in encode_ir(ir).items() if k != "hash"}
+    blob = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode()
     return "sha256:" + hashlib.sha256(blob).hexdigest()
 
 
@@ -153,6 +196,9 @@ class _Compiler:
         self.consts: dict[str, dict] = {}
         self.nodes: dict[str, NodeInfo] = {}
         self._flattening: list[str] = []
+        # False once a symbol of the productions is unknown: reachability and object counts are
+        # then unreliable, and the checks built on them would only repeat that error.
+        self.symbols_complete = True
 
     # ------------------------------------------------------------------------------------------
     def run(self) -> dict:
@@ -253,8 +299,11 @@ class _Compiler:
                     parent = self._flatten(pkey)
                     if parent is not None:
                         info.parent = pkey
-                        info.attrs = copy.deepcopy({a: {"title": v["title"], "features": dict(v["features"])}
-                                                    for a, v in parent.attrs.items()})
+                        # FeatDefs are copied, their declarations shared: `extend feature` on a parent
+                        # reaches every node that inherits the same declaration.
+                        info.attrs = {a: {"title": v["title"],
+                                          "features": {k: copy.copy(fd) for k, fd in v["features"].items()}}
+                                      for a, v in parent.attrs.items()}
                         info.binds = dict(parent.binds)
                         inherited = parent.tags - {"abstract", "target", "collision", "static"}
                         info.tags |= inherited
@@ -389,6 +438,7 @@ class _Compiler:
         scope = Scope(consts=self.const_scope(f.prefix), features=lambda parts: self._local(info, parts, f),
                       feature_names=info.names, where="feature value")
         labels, cases = [], {}
+        bad_case = False
         groups = [(None, f.labels)] if not f.cases else [(c, c.labels) for c in f.cases]
         for case, labs in groups:
             idxs, seen = [], {}
@@ -420,12 +470,15 @@ class _Compiler:
             keys = ["*"] if case is None or case.parents is None else list(case.parents)
             for k in keys:
                 if k != "*" and parent_labels and k not in parent_labels:
-                    self.sink.add(TpaNameError(f"'{k}' is not a label of '{given}'", case.span,
+                    bad_case = True
+                    self.sink.add(TpaNameError(f"'{k}' is not a label of '{given}'", self._word_span(case.span, k),
                                                hint=did_you_mean(k, parent_labels)))
                 if k in cases:
-                    self.sink.add(TpaNameError(f"label '{k}' of '{given}' has two 'when' blocks", case.span))
+                    self.sink.add(TpaNameError(f"label '{k}' of '{given}' has two 'when' blocks",
+                                               self._word_span(case.span, k)))
                 cases[k] = idxs
-        if given is not None and "*" not in cases:
+        # A misspelt 'when' label would also leave its parent label uncovered: report it once.
+        if given is not None and "*" not in cases and not bad_case:
             missing = [p for p in parent_labels if p not in cases]
             if missing:
                 self.sink.add(TpaUnsatisfiableError(
@@ -434,6 +487,22 @@ class _Compiler:
         fir = {"key": f.key, "attr": f.attr, "name": d.name, "title": d.title, "type": d.type, "unit": d.unit,
                "given": given, "span": str(d.span), "labels": labels, "cases": cases}
         return fir, deps
+
+    def _word_span(self, span, word: str):
+        """The span of the first whole ``word`` after the keyword that starts ``span`` (``when A, B``)."""
+        text = self.d.sources.get(span.file)
+        if text is None:
+            return span
+        lines = text.splitlines()
+        for ln in range(span.line, min(span.end_line, len(lines)) + 1):
+            start = 0
+            if ln == span.line:
+                kw = re.compile(r"\w*").match(lines[ln - 1], span.col - 1)
+                start = kw.end() if kw else span.col - 1
+            m = re.compile(rf"\b{re.escape(word)}\b").search(lines[ln - 1], start)
+            if m:
+                return Span(file=span.file, line=ln, col=m.start() + 1, end_line=ln, end_col=m.end() + 1)
+        return span
 
     def _local(self, info: NodeInfo, parts, f: FeatDef):
         try:
@@ -475,6 +544,7 @@ class _Compiler:
             if start is None:
                 self.sink.add(TpaNameError(f"unknown start symbol '{st.symbol}'", st.symbol.span,
                                            hint=did_you_mean(str(st.symbol), list(d.productions) + list(self.nodes))))
+                self.symbols_complete = False
                 return None, {}, {}
         elif d.productions:
             start = next(iter(d.productions))
@@ -497,6 +567,9 @@ class _Compiler:
                 self.sink.add(TpaTypeError(f"node {s} is abstract and cannot be produced",
                                            self._use_span(s, prods)))
             todo += [c["symbol"] for c in symbols[s]["children"]]
+        if not self.symbols_complete:
+            self._termination(symbols, prods, start)
+            return start, symbols, {}
         for key, p in prods.items():
             if key not in symbols:
                 self.sink.add(TpaUnsatisfiableError(f"production '{key}' is unreachable from the start symbol "
@@ -531,6 +604,7 @@ class _Compiler:
             if sym is None:
                 self.sink.add(TpaNameError(f"unknown symbol '{t.symbol}'", t.symbol.span,
                                            hint=did_you_mean(str(t.symbol), list(self.d.productions) + list(self.nodes))))
+                self.symbols_complete = False
                 continue
             children.append({"symbol": sym, "repeat": t.repeat, "count": self._count(t),
                              "prob": (t.prob if t.prob is not None else 0.5) if op == "opt" else None,
@@ -656,7 +730,14 @@ class _Compiler:
                         self.sink.add(TpaNameError(f"'{label}' is not a label of feature '{f.key}'", span,
                                                    hint=did_you_mean(label, names)))
                     words[label] = list(ws)
-                out["features"].append({"node": node, "feature": f.key, "kind": entry.kind, "words": words})
+                same = [e for e in out["features"]
+                        if (e["node"], e["feature"], e["kind"]) == (node, f.key, entry.kind)]
+                if same:  # a later lexicon block adds words to the same entry
+                    for label, ws in words.items():
+                        have = same[0]["words"].setdefault(label, [])
+                        have += [w for w in ws if w not in have]
+                else:
+                    out["features"].append({"node": node, "feature": f.key, "kind": entry.kind, "words": words})
             elif isinstance(entry, ast.LexVerb):
                 key = lookup(self.d.dynamics, str(entry.model), prefix)
                 if key is None:

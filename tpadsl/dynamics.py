@@ -13,9 +13,10 @@ import math
 
 from . import ast
 from . import regions as R
+from .compile import _Ambiguous
 from .constraints import KINDS, holds
 from .errors import (TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean)
-from .exprs import Scope, build_region, evaluate, is_const, is_random, resolve, to_text, walk
+from .exprs import Scope, _Fail, build_region, evaluate, is_const, is_random, resolve, to_text, walk
 from .loader import lookup
 
 
@@ -162,15 +163,18 @@ class _DynamicCompiler:
 
     def _role_resolver(self, role: ast.Role):
         pool = role.pool if role.pool in self.pools else lookup(self.c.nodes, role.pool, self.df.prefix)
-        nodes = self.pools.get(pool, {}).get("nodes", []) if pool else []
+        known = pool is not None and pool in self.pools
+        nodes = self.pools[pool]["nodes"] if known else []
 
         def resolver(parts, span, sink):
+            if not known:  # the unknown pool is reported once, at the role
+                raise _Fail
             hits = {}
             for n in nodes:
                 info = self.c.nodes[n]
                 try:
                     h = info.find(list(parts))
-                except Exception:
+                except _Ambiguous:
                     h = None
                 hits[n] = h
             found = {n: h for n, h in hits.items() if h is not None}
@@ -198,6 +202,10 @@ class _DynamicCompiler:
         return resolver
 
     def _feasible(self, roles, span, what):
+        if not self.c.symbols_complete:  # object counts are unknown while a production has errors
+            return
+        if any(r["pool"] not in self.pools for r in roles):  # reported at the role
+            return
         need: dict[str, int] = {}
         for r in roles:
             need[r["pool"]] = need.get(r["pool"], 0) + 1

@@ -317,12 +317,13 @@ def _div(a, b):
 _SCALAR = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": _div}
 
 
-def build(e: dict) -> Callable:
+def build(e: dict, memo: bool = True) -> Callable:
     """A closure ``f(ctx) -> value`` for an expression IR node.
 
     ``ctx`` provides ``draw()`` (a U[0,1) source), ``memo`` (a dict that makes random draws
     stick for one attempt, or None), ``feats`` (the values of the node being sampled),
-    ``roles`` (role -> object) and ``lets`` (name -> closure).
+    ``roles`` (role -> object) and ``lets`` (name -> closure). With ``memo=False`` random draws
+    never stick (label values, drawn once each), which is faster.
     """
     k = e["k"]
     if k in ("num", "str"):
@@ -330,7 +331,7 @@ def build(e: dict) -> Callable:
         v = tuple(float(x) for x in v) if isinstance(v, list) else (float(v) if k == "num" else v)
         return lambda ctx: v
     if k == "vec":
-        fx, fy, fz = (build(x) for x in e["items"])
+        fx, fy, fz = (build(x, memo) for x in e["items"])
         return lambda ctx: (fx(ctx), fy(ctx), fz(ctx))
     if k == "feat":
         key = e["f"]
@@ -342,19 +343,21 @@ def build(e: dict) -> Callable:
         name = e["name"]
         return lambda ctx: ctx.lets[name](ctx)
     if k == "neg":
-        fa = build(e["a"])
+        fa = build(e["a"], memo)
         if e["t"] == "vec3":
             return lambda ctx: tuple(-x for x in fa(ctx))
         return lambda ctx: -fa(ctx)
     if k == "comp":
-        fa, i = build(e["a"]), e["i"]
+        fa, i = build(e["a"], memo), e["i"]
         return lambda ctx: fa(ctx)[i]
     if k == "op":
-        return _build_op(e)
-    return _build_call(e)
+        return _build_op(e, memo)
+    return _build_call(e, memo)
 
 
-def _memoised(f):
+def _memoised(f, memo=True):
+    if not memo:
+        return f
     _Ids.n += 1
     key = _Ids.n
 
@@ -369,14 +372,14 @@ def _memoised(f):
     return g
 
 
-def _build_op(e):
-    fa, fb, op = build(e["a"]), build(e["b"]), e["op"]
+def _build_op(e, memo):
+    fa, fb, op = build(e["a"], memo), build(e["b"], memo), e["op"]
     ta, tb = e["a"]["t"], e["b"]["t"]
     if op == "+-":
         if e["t"] == "vec3":
-            signs = _memoised(lambda ctx: tuple(1.0 if ctx.draw() < 0.5 else -1.0 for _ in range(3)))
+            signs = _memoised(lambda ctx: tuple(1.0 if ctx.draw() < 0.5 else -1.0 for _ in range(3)), memo)
             return lambda ctx: tuple(x + s * y for x, s, y in zip(fa(ctx), signs(ctx), fb(ctx)))
-        sign = _memoised(lambda ctx: 1.0 if ctx.draw() < 0.5 else -1.0)
+        sign = _memoised(lambda ctx: 1.0 if ctx.draw() < 0.5 else -1.0, memo)
         return lambda ctx: fa(ctx) + sign(ctx) * fb(ctx)
     if ta == "real" and tb == "real":
         g = _SCALAR[op]
@@ -389,9 +392,9 @@ def _build_op(e):
     return lambda ctx: vop(fa(ctx), fb(ctx))
 
 
-def _build_call(e):
+def _build_call(e, memo):
     fn = REGISTRY[e["f"]]
-    fargs = [build(a) for a in e["args"]]
+    fargs = [build(a, memo) for a in e["args"]]
     impl = fn.impl
     if not fn.random:
         if len(fargs) == 1:
@@ -400,8 +403,8 @@ def _build_call(e):
         return lambda ctx: impl(*[f(ctx) for f in fargs])
     if len(fargs) == 2:
         f0, f1 = fargs
-        return _memoised(lambda ctx: impl(ctx.draw, f0(ctx), f1(ctx)))
-    return _memoised(lambda ctx: impl(ctx.draw, *[f(ctx) for f in fargs]))
+        return _memoised(lambda ctx: impl(ctx.draw, f0(ctx), f1(ctx)), memo)
+    return _memoised(lambda ctx: impl(ctx.draw, *[f(ctx) for f in fargs]), memo)
 
 
 # ---- sample time: regions ----------------------------------------------------------------------

@@ -7,6 +7,7 @@ import json
 import math
 
 from lark import Lark, Token, Transformer, v_args
+from lark.lexer import PatternStr
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from . import ast
@@ -19,7 +20,7 @@ _TOKEN_NAMES = {
     "LBRACE": "'{'", "RBRACE": "'}'", "LPAR": "'('", "RPAR": "')'", "LSQB": "'['", "RSQB": "']'",
     "COMMA": "','", "COLON": "':'", "SEMICOLON": "';'", "EQUALS": "'='", "DRAW": "'~'", "AT": "'@'",
     "DOT": "'.'", "PLUS": "'+'", "MINUS": "'-'", "STAR": "'*'", "SLASH": "'/'", "PLUSMINUS": "'+-'",
-    "__ANON_0": "'->'", "$END": "end of file",
+    "$END": "end of file",
 }
 
 
@@ -62,15 +63,20 @@ def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> TpaSyntaxEr
         expected = exc.expected
     elif isinstance(exc, UnexpectedCharacters):
         ch = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
-        what = f"unexpected character {ch!r}"
         expected = exc.allowed or set()
+        if ch == '"':
+            # STRING stops at the end of a line, so an unclosed quote lexes as a stray character.
+            rest = text[exc.pos_in_stream:].split("\n", 1)[0]
+            span = Span(file=filename, line=line, col=col, end_line=line, end_col=col + max(1, len(rest)))
+            return TpaSyntaxError("unterminated string", span, hint="close it with '\"' on the same line")
+        what = f"unexpected character {ch!r}"
     else:  # pragma: no cover - Lark has no other subclasses today
         what, expected = "invalid syntax", set()
     width = 1
     if isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
         width = max(1, len(str(exc.token)))
     span = Span(file=filename, line=line, col=col, end_line=line, end_col=col + width)
-    names = sorted({_TOKEN_NAMES.get(t, _keyword(t)) for t in expected})
+    names = sorted({_expected_name(t) for t in expected})
     hint = None
     if names:
         shown = names if len(names) <= 8 else names[:8] + ["..."]
@@ -78,8 +84,19 @@ def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> TpaSyntaxEr
     return TpaSyntaxError(what, span, hint=hint)
 
 
-def _keyword(terminal: str) -> str:
-    return f"'{terminal.lower()}'" if terminal.isupper() and not terminal.startswith("__") else terminal
+def _expected_name(terminal: str) -> str:
+    """How a terminal the parser expected is named in a message: 'bind', '->', a name."""
+    if terminal in _TOKEN_NAMES:
+        return _TOKEN_NAMES[terminal]
+    pattern = _literals().get(terminal)
+    if pattern is not None:
+        return f"'{pattern}'"
+    return terminal.lower()
+
+
+@functools.lru_cache(maxsize=1)
+def _literals() -> dict[str, str]:
+    return {t.name: t.pattern.value for t in _parser().terminals if isinstance(t.pattern, PatternStr)}
 
 
 def _describe(tok: Token) -> str:

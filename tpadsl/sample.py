@@ -24,7 +24,7 @@ from .scene import build_scene
 
 MAX_ATTEMPTS = 200
 MAX_PASSES = 6
-REJECT_TRIES = 6
+REJECT_TRIES = 3
 PLACE_TRIES = 25
 MAX_DEPTH = 32
 MAX_NODES = 10_000
@@ -82,17 +82,18 @@ class _Label:
 
     def __init__(self, lab):
         self.name = lab["name"]
-        self.value = build(lab["expr"])
+        self.value = build(lab["expr"], memo=False)
         self.region = build_region(lab["expr"])
         self.span = lab["span"]
 
 
 class _Feature:
-    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int")
+    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain")
 
     def __init__(self, f):
         self.key, self.attr, self.name, self.type, self.given = f["key"], f["attr"], f["name"], f["type"], f["given"]
         self.is_dir, self.is_int = f["type"] == "dir", f["type"] == "int"
+        self.plain = not (self.is_dir or self.is_int)
         labels = [_Label(lab) for lab in f["labels"]]
         self.cases = {}
         for k, idxs in f["cases"].items():
@@ -201,6 +202,7 @@ class Sampler:
         self.pools = {k: set(v["nodes"]) for k, v in ir["pools"].items()}
         self.dmin, self.dmax = tuple(ir["domain"]["min"]), tuple(ir["domain"]["max"])
         self.sim_rules = ir["simulators"]
+        self._feasible_cache: dict = {}
 
     # ---- the parse tree --------------------------------------------------------------------------
     def _expand(self, draw):
@@ -238,10 +240,20 @@ class Sampler:
         labels = obj.labels
         draw = ctx.draw
         for f in obj.plan.features:
-            labs, cum, total = f.case(obj)
-            lab = labs[_pick(cum, total, draw())] if len(labs) > 1 else labs[0]
+            if f.given is None:
+                labs, cum, total = f.cases["*"]
+            else:
+                labs, cum, total = f.case(obj)
+            if len(labs) > 1:
+                x = draw() * total
+                for lab, c in zip(labs, cum):
+                    if x < c:
+                        break
+            else:
+                lab = labs[0]
             labels[f.key] = lab.name
-            vals[f.key] = f.finish(lab.value(ctx))
+            v = lab.value(ctx)
+            vals[f.key] = v if f.plain else f.finish(v)
 
     def _redraw(self, obj: Obj, f: _Feature, ctx: _Ctx):
         """A fresh value of feature f from the labels of its current case (label by weight)."""
@@ -293,23 +305,18 @@ class Sampler:
     def _dynamics(self, objs, ctx, failures):
         draw = ctx.draw
         objects = [o for o in objs if o.is_object]
-        feasible = [m for m in self.models if self._assign(m.block.roles, objects, draw, dry=True) is not None]
+        feasible, rel_ok = self._feasible(objects)
         if not feasible:
             self._fail(failures, "choosing a dynamic model", None,
                        f"{len(objects)} object(s): no dynamic model has enough objects")
             return None
         model = feasible[min(len(feasible) - 1, int(draw() * len(feasible)))]
-        roles = self._assign(model.block.roles, objects, draw)
         variants: list[str] = []
         blocks = self._choose_variants(model.block, draw, variants)
-        rels = []
-        for r in model.relations:
-            extra = self._assign(r.roles, [o for o in objects if o not in roles.values()], draw, dry=True)
-            if extra is not None:
-                rels.append(r)
+        rels = rel_ok[model.name]
         cum, total = _cumulate([r.weight for r in rels])
         relation = rels[_pick(cum, total, draw())]
-        roles.update(self._assign(relation.roles, [o for o in objects if o not in roles.values()], draw))
+        roles = self._assign(model.block.roles + relation.roles, objects, draw)
         blocks += self._choose_variants(relation, draw, variants)
         active = self._with_whens(blocks, relation.name, set(variants))
         ctx.roles = roles
@@ -347,6 +354,22 @@ class Sampler:
         chosen = {"model": model, "variants": variants, "relation": relation.name, "roles": roles,
                   "constraints": constraints}
         return chosen, changed
+
+    def _feasible(self, objects):
+        """The models (and their relations) that this scene's objects can cast; cached by the mix of
+        object kinds, which is all it depends on."""
+        key = tuple(sorted(o.symbol for o in objects))
+        hit = self._feasible_cache.get(key)
+        if hit is None:
+            models, rels = [], {}
+            for m in self.models:
+                if self._assign(m.block.roles, objects, None, dry=True) is None:
+                    continue
+                models.append(m)
+                rels[m.name] = [r for r in m.relations
+                                if self._assign(m.block.roles + r.roles, objects, None, dry=True) is not None]
+            hit = self._feasible_cache[key] = (models, rels)
+        return hit
 
     @staticmethod
     def _fail(failures, key, span, why):

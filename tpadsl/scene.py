@@ -8,6 +8,7 @@ simulator family, the seed, index, attempts, IR hash and tool version: enough to
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from importlib import resources
@@ -21,10 +22,17 @@ SCENE_FORMAT_VERSION = 1
 
 
 def _jsonv(v, is_int=False):
-    if isinstance(v, tuple):
+    t = type(v)
+    if t is float and not is_int and -math.inf < v < math.inf:
+        return v
+    if t is tuple:
+        if not all(math.isfinite(x) for x in v):
+            return [x if math.isfinite(x) else ("inf" if x > 0 else "-inf") for x in v]
         return list(v)
     if is_int:
         return int(v)
+    if isinstance(v, float) and math.isinf(v):
+        return "inf" if v > 0 else "-inf"
     return v
 
 
