@@ -294,7 +294,7 @@ def _eval_text(text, lookup):
 def _walk(node, out, problems):
     nid = node.get("id")
     if nid in out:
-        problems.append(f"tree: node id {nid!r} appears twice")
+        problems.append(f"(s) tree: node id {nid!r} appears twice")
     out[nid] = node
     for c in node.get("children", []):
         _walk(c, out, problems)
@@ -471,7 +471,7 @@ def _region_distance(region, value, node):
 
 def _check_label(where, label, value, regions, node, movable, problems):
     if label not in regions:
-        problems.append(f"{where}: label {label!r} is not one of {sorted(regions)}")
+        problems.append(f"(g) {where}: label {label!r} is not one of {sorted(regions)}")
         return
     dists = {name: _region_distance(r, value, node) for name, r in regions.items()}
     mine = dists[label]
@@ -480,12 +480,12 @@ def _check_label(where, label, value, regions, node, movable, problems):
     best = min(dists.values())
     if best == 0.0:
         inside = sorted(n for n, d in dists.items() if d == 0.0)
-        problems.append(f"{where}: value {value!r} has label {label!r} but lies in {inside}")
+        problems.append(f"(g) {where}: value {value!r} has label {label!r} but lies in {inside}")
     elif not movable:
-        problems.append(f"{where}: value {value!r} lies outside its label {label!r} (and outside every label)")
+        problems.append(f"(g) {where}: value {value!r} lies outside its label {label!r} (and outside every label)")
     elif mine > best * (1 + 1e-9) + 1e-12:
         nearest = sorted(n for n, d in dists.items() if d <= best * (1 + 1e-9) + 1e-12)
-        problems.append(f"{where}: value {value!r} lies in no label; {label!r} is not the nearest ({nearest})")
+        problems.append(f"(g) {where}: value {value!r} lies in no label; {label!r} is not the nearest ({nearest})")
 
 
 def _check_labels(nodes, movable, problems):
@@ -496,7 +496,7 @@ def _check_labels(nodes, movable, problems):
         attrs = node.get("attributes") or {}
         have = {f"{a}.{f}" for a, fs in attrs.items() for f in fs}
         if have != FEATURES[sym]:
-            problems.append(f"{nid}: features {sorted(have ^ FEATURES[sym])} differ from the grammar's {sym}")
+            problems.append(f"(g) {nid}: features {sorted(have ^ FEATURES[sym])} differ from the grammar's {sym}")
         for key, regions in LABELS.get(sym, {}).items():
             rec = _feature(node, key)
             if rec is not None:
@@ -508,7 +508,7 @@ def _check_labels(nodes, movable, problems):
                 continue
             case = cases.get(grec["label"])
             if case is None:
-                problems.append(f"{nid}.{key}: no case for {given} = {grec['label']!r}")
+                problems.append(f"(g) {nid}.{key}: no case for {given} = {grec['label']!r}")
                 continue
             _check_label(f"{nid}.{key} (case {grec['label']})", rec["label"], _val(rec["value"]), case, node,
                          (nid, key) in movable, problems)
@@ -529,13 +529,13 @@ def check_scene(scene: dict) -> list[str]:
     by_id = {}
     for o in objects:
         if o["id"] in by_id:
-            problems.append(f"objects: id {o['id']!r} appears twice")
+            problems.append(f"(s) objects: id {o['id']!r} appears twice")
         by_id[o["id"]] = o
         if o["id"] not in nodes:
-            problems.append(f"objects: {o['id']!r} is not in the tree")
+            problems.append(f"(s) objects: {o['id']!r} is not in the tree")
     for nid, node in nodes.items():
         if _feature(node, "Shape.size") and _feature(node, "Motion.initial_position") and nid not in by_id:
-            problems.append(f"tree: object node {nid!r} missing from objects")
+            problems.append(f"(s) tree: object node {nid!r} missing from objects")
 
     _check_objects(scene, objects, nodes, problems)
     _check_geometry(scene, objects, problems)
@@ -556,36 +556,36 @@ def _check_objects(scene, objects, nodes, problems):
         binds = o.get("binds", {})
         if node is not None:
             if o.get("symbol") != node.get("symbol"):
-                problems.append(f"{oid}: symbol {o.get('symbol')!r} differs from the tree's {node.get('symbol')!r}")
+                problems.append(f"(s) {oid}: symbol {o.get('symbol')!r} differs from the tree's {node.get('symbol')!r}")
             for name, key in BINDS.items():
                 rec = _feature(node, key)
                 if rec is None:
                     continue
                 if name in binds and not _same_value(_val(binds[name]), _val(rec["value"]), 0.0):
-                    problems.append(f"{oid}: bind {name} = {binds[name]!r} but the tree's {key} is {rec['value']!r}")
+                    problems.append(f"(s) {oid}: bind {name} = {binds[name]!r} but the tree's {key} is {rec['value']!r}")
                 bl = o.get("bind_labels", {}).get(name)
                 if bl is not None and bl != rec["label"]:
-                    problems.append(f"{oid}: bind label {name} = {bl!r} but the tree's {key} label is {rec['label']!r}")
+                    problems.append(f"(s) {oid}: bind label {name} = {bl!r} but the tree's {key} label is {rec['label']!r}")
         vv, vd = binds.get("velocity_value"), binds.get("velocity_direction")
         if vd is not None:
             d = _val(vd)
             if not (_is_vec(d) and abs(_norm(d) - 1.0) <= UNIT_TOL):
-                problems.append(f"{oid}: velocity_direction {vd!r} does not have unit length")  # (e)
+                problems.append(f"(e) {oid}: velocity_direction {vd!r} does not have unit length")
         if "velocity" in o and vv is not None and vd is not None:
             want = tuple(_val(vv) * x for x in _val(vd))
             if not _same_value(_val(o["velocity"]), want):
-                problems.append(f"{oid}: velocity {o['velocity']!r} != velocity_value * velocity_direction")
+                problems.append(f"(s) {oid}: velocity {o['velocity']!r} != velocity_value * velocity_direction")
         if o.get("static"):  # (d)
             if vv is not None and _val(vv) != 0.0:
-                problems.append(f"{oid}: static but velocity_value = {vv!r}")
+                problems.append(f"(d) {oid}: static but velocity_value = {vv!r}")
             if "velocity" in o and any(x != 0.0 for x in _val(o["velocity"])):
-                problems.append(f"{oid}: static but velocity = {o['velocity']!r}")
+                problems.append(f"(d) {oid}: static but velocity = {o['velocity']!r}")
     for nid, node in nodes.items():  # (e) in the tree too
         rec = _feature(node, "Motion.velocity_direction")
         if rec is not None:
             d = _val(rec["value"])
             if not (_is_vec(d) and abs(_norm(d) - 1.0) <= UNIT_TOL):
-                problems.append(f"{nid}: Motion.velocity_direction {rec['value']!r} does not have unit length")
+                problems.append(f"(e) {nid}: Motion.velocity_direction {rec['value']!r} does not have unit length")
 
 
 def _check_geometry(scene, objects, problems):
@@ -594,14 +594,14 @@ def _check_geometry(scene, objects, problems):
     for o in objects:
         p, s = _aabb(o)
         if not (_is_vec(p) and _is_vec(s) and all(math.isfinite(x) for x in p + s)):
-            problems.append(f"{o['id']}: position {p!r} or size {s!r} is not a finite vector")
+            problems.append(f"(c) {o['id']}: position {p!r} or size {s!r} is not a finite vector")
             continue
         if any(x < 0 for x in s):
-            problems.append(f"{o['id']}: negative size {s!r}")
+            problems.append(f"(c) {o['id']}: negative size {s!r}")
         for i in range(3):
             lo, hi = p[i] - s[i] * 0.5, p[i] + s[i] * 0.5
             if lo < dmin[i] - GEOM_TOL or hi > dmax[i] + GEOM_TOL:
-                problems.append(f"{o['id']}: AABB [{lo!r}, {hi!r}] leaves the domain [{dmin[i]}, {dmax[i]}] "
+                problems.append(f"(c) {o['id']}: AABB [{lo!r}, {hi!r}] leaves the domain [{dmin[i]}, {dmax[i]}] "
                                 f"on axis {'xyz'[i]}")
         boxes.append((o["id"], p, s))
     for a in range(len(boxes)):
@@ -609,21 +609,21 @@ def _check_geometry(scene, objects, problems):
             (ia, pa, sa), (ib, pb, sb) = boxes[a], boxes[b]
             depth = [(sa[i] + sb[i]) * 0.5 - abs(pa[i] - pb[i]) for i in range(3)]
             if all(d > GEOM_TOL for d in depth):
-                problems.append(f"{ia} and {ib} overlap (penetration {min(depth):.3g} m)")
+                problems.append(f"(c) {ia} and {ib} overlap (penetration {min(depth):.3g} m)")
 
 
 def _check_roles(scene, by_id, problems):
     roles = scene["dynamic"].get("roles", {})
     ids = list(roles.values())
     if len(set(ids)) != len(ids):
-        problems.append(f"roles {roles!r} do not name distinct objects")
+        problems.append(f"(f) roles {roles!r} do not name distinct objects")
     for r, oid in roles.items():
         if oid not in by_id:
-            problems.append(f"role {r} names {oid!r}, which is not an object")
+            problems.append(f"(f) role {r} names {oid!r}, which is not an object")
     if "sub" not in roles:
-        problems.append("no subjective role 'sub'")
+        problems.append("(f) no subjective role 'sub'")
     elif roles["sub"] in by_id and by_id[roles["sub"]].get("pool") != "target":
-        problems.append(f"role sub names {roles['sub']!r}, which is not a target object")
+        problems.append(f"(f) role sub names {roles['sub']!r}, which is not a target object")
     return roles
 
 
@@ -652,37 +652,37 @@ def _check_constraints(scene, roles, nodes, problems):
         fixed = [bool(op.get("fixed")) for op in ops]
         why = constraint_violation(c.get("kind"), values, fixed, c.get("params", {}))
         if why:
-            problems.append(f"{where}: {why}")
+            problems.append(f"(a) {where}: {why}")
         for oi, op in enumerate(ops):
             ref = op.get("ref")
             v = values[oi]
             if ref is not None:  # (b)
                 if roles.get(ref.get("role")) != ref.get("object"):
-                    problems.append(f"{where}: operand {oi} refers to {ref.get('object')!r} as role "
+                    problems.append(f"(b) {where}: operand {oi} refers to {ref.get('object')!r} as role "
                                     f"{ref.get('role')!r}, but that role is {roles.get(ref.get('role'))!r}")
                 node = nodes.get(ref.get("object"))
                 rec = _feature(node, ref.get("feature", "")) if node is not None else None
                 if rec is None:
-                    problems.append(f"{where}: operand {oi} refers to a missing feature {ref!r}")
+                    problems.append(f"(b) {where}: operand {oi} refers to a missing feature {ref!r}")
                     continue
                 tv = _val(rec["value"])
                 comp = ref.get("component")
                 if comp is not None:
                     tv = tv[comp] if _is_vec(tv) else None
                 if not _same_value(v, tv, 0.0):
-                    problems.append(f"{where}: operand {oi} ({op.get('text')}) = {op['value']!r} but the tree has "
+                    problems.append(f"(b) {where}: operand {oi} ({op.get('text')}) = {op['value']!r} but the tree has "
                                     f"{tv!r}")
                 movable.add((ref.get("object"), ref.get("feature")))
             elif op.get("fixed"):
                 ev = _eval_text(op.get("text", ""), lookup)
                 if ev is not None and not _same_value(_val(list(ev)) if _is_vec(ev) else float(ev), v, 1e-12):
-                    problems.append(f"{where}: fixed operand {oi} ({op.get('text')}) = {op['value']!r} but "
+                    problems.append(f"(a) {where}: fixed operand {oi} ({op.get('text')}) = {op['value']!r} but "
                                     f"evaluates to {ev!r} on the tree")
             if ref is None and not op.get("fixed"):
                 continue
             if ref is not None and not all(math.isfinite(x) for x in (v if _is_vec(v) else (v,)) if
                                            isinstance(x, float)):
-                problems.append(f"{where}: operand {oi} ({op.get('text')}) is not finite: {op['value']!r}")
+                problems.append(f"(a) {where}: operand {oi} ({op.get('text')}) is not finite: {op['value']!r}")
     return movable
 
 
@@ -691,17 +691,17 @@ def _check_reassigned(scene, nodes, problems):
         node = nodes.get(e.get("object"))
         rec = _feature(node, e.get("feature", "")) if node is not None else None
         if rec is None:
-            problems.append(f"reassigned: {e!r} names a missing feature")
+            problems.append(f"(g) reassigned: {e!r} names a missing feature")
             continue
         if e.get("from") == e.get("to"):
-            problems.append(f"reassigned: {e!r} does not change the label")
+            problems.append(f"(g) reassigned: {e!r} does not change the label")
         if rec["label"] != e.get("to"):
-            problems.append(f"reassigned: {e!r} but the tree's label is {rec['label']!r}")
+            problems.append(f"(g) reassigned: {e!r} but the tree's label is {rec['label']!r}")
 
 
 def _check_simulator(scene, nodes, problems):
     mats = {(_feature(n, "Physics.material") or {}).get("label") for n in nodes.values()}
     want = "mpm" if mats & MPM_MATERIALS else "ipc"
     if scene.get("simulator") != want:
-        problems.append(f"simulator {scene.get('simulator')!r}, but materials {sorted(m for m in mats if m)} "
+        problems.append(f"(s) simulator {scene.get('simulator')!r}, but materials {sorted(m for m in mats if m)} "
                         f"call for {want!r}")

@@ -24,6 +24,9 @@ def __getattr__(name):
     if name in ("compile_file", "compile_source"):
         from . import compile as _c
         return getattr(_c, name)
+    if name == "cache_dir":
+        from .paths import cache_dir
+        return cache_dir
     if name == "sample":
         from .sample import sample
         return sample

@@ -369,12 +369,12 @@ class _Compiler:
     def _feature_extensions(self):
         for ext, prefix in self.d.feature_exts:
             parts = list(ext.path.parts)
-            nkey = lookup(self.nodes, parts[0], prefix) if parts else None
-            if nkey is None or len(parts) < 2:
+            nkey, rest = self._node_of_path(parts, prefix)
+            if nkey is None:
                 self.sink.add(TpaNameError(f"extend feature: unknown node in '{ext.path}'", ext.path.span,
                                            hint=did_you_mean(parts[0], self.nodes) if parts else None))
                 continue
-            sub = ast.Path(span=ext.path.span, parts=tuple(parts[1:]))
+            sub = ast.Path(span=ext.path.span, parts=tuple(rest))
             f = self._find_path(self.nodes[nkey], sub)
             if f is None:
                 continue
@@ -629,13 +629,15 @@ class _Compiler:
                 self.sink.add(TpaTypeError("a count appears twice", c.span))
             if any(w < 0 for w in weights) or sum(weights) <= 0:
                 self.sink.add(TpaTypeError("count weights must be non-negative and not all zero", c.span))
+                self.symbols_complete = False
         else:
             if c.lo > c.hi:
                 self.sink.add(TpaUnsatisfiableError(f"empty count range [{c.lo}..{c.hi}]", c.span))
+                self.symbols_complete = False
             values = list(range(c.lo, c.hi + 1))
             weights = [1.0] * len(values)
         if t.repeat == "+" and values and min(v for v, w in zip(values, weights) if w > 0 or True) == 0:
-            self.sink.add(TpaTypeError("'+' means one or more, but the count allows zero", c.span,
+            self.sink.add(TpaUnsatisfiableError("'+' means one or more, but the count allows zero", c.span,
                                        hint="write '*' for zero or more"))
         return {"values": values, "weights": weights}
 
@@ -764,13 +766,21 @@ class _Compiler:
 
     def _lex_feature(self, path: ast.Path, prefix):
         parts = list(path.parts)
-        node = lookup(self.nodes, parts[0], prefix)
-        if node is None or len(parts) < 2:
+        node, rest = self._node_of_path(parts, prefix)
+        if node is None:
             self.sink.add(TpaNameError(f"unknown node in '{path}'", path.span,
                                        hint=did_you_mean(parts[0], self.nodes)))
             return None
-        f = self._find_path(self.nodes[node], ast.Path(span=path.span, parts=tuple(parts[1:])))
+        f = self._find_path(self.nodes[node], ast.Path(span=path.span, parts=tuple(rest)))
         return (node, f) if f else None
+
+    def _node_of_path(self, parts, prefix):
+        """``Node.Attr.feature`` or ``ns.Node.feature`` -> (node key, feature parts); longest node name first."""
+        for n in range(len(parts) - 1, 0, -1):
+            key = lookup(self.nodes, ".".join(parts[:n]), prefix)
+            if key is not None:
+                return key, parts[n:]
+        return None, []
 
     # ---- simulator families ------------------------------------------------------------------------
     def _simulators(self):

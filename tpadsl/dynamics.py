@@ -41,8 +41,8 @@ class _DynamicCompiler:
     def __init__(self, comp, pools, key, df):
         self.c, self.pools, self.key, self.df = comp, pools, key, df
         self.sink = comp.sink
-        self.let_edges: dict[str, set] = {}
-        self.let_spans: dict[str, object] = {}
+        # let name -> {name it reads: span of the (first) let definition that reads it}
+        self.let_edges: dict[str, dict] = {}
         self.relation_roles: dict[str, dict] = {}
 
     def run(self) -> dict:
@@ -102,8 +102,14 @@ class _DynamicCompiler:
                     self.sink.add(TpaNameError(f"let '{it.name}' is defined twice in one block", it.span))
                     continue
                 inner = {k: v for k, v in scope_lets.items() if k != it.name}
-                if it.name in lets:  # shadowing keeps the type
-                    pass
+                if (it.name not in roles and it.name not in self.c.const_scope(self.df.prefix)
+                        and _mentions(it.expr, it.name)):
+                    # Lets are looked up by name when sampled, so this one would call itself.
+                    self.sink.add(TpaCycleError(f"let '{it.name}' is defined in terms of itself", it.span,
+                                                hint="a let cannot refer to the let it shadows: rename one"
+                                                if it.name in lets else None))
+                    scope_lets[it.name] = lets.get(it.name, "real")
+                    continue
                 e = resolve(it.expr, self._scope(roles, inner), self.sink)
                 if e is None:
                     scope_lets[it.name] = lets.get(it.name, "real")
@@ -111,8 +117,10 @@ class _DynamicCompiler:
                 if it.name in lets and lets[it.name] != e["t"]:
                     self.sink.add(TpaTypeError(f"let '{it.name}' shadows a {lets[it.name]} with a {e['t']}", it.span))
                 scope_lets[it.name] = e["t"]
-                self.let_edges.setdefault(it.name, set()).update(n["name"] for n in walk(e) if n["k"] == "let")
-                self.let_spans.setdefault(it.name, it.span)
+                edges = self.let_edges.setdefault(it.name, {})
+                for n in walk(e):
+                    if n["k"] == "let":
+                        edges.setdefault(n["name"], it.span)
                 out["lets"].append({"name": it.name, "expr": e, "span": str(it.span)})
         for it in items:
             if isinstance(it, ast.Constraint):
@@ -230,7 +238,7 @@ class _DynamicCompiler:
             if state.get(n) == 1:
                 cyc = path[path.index(n):] + [n]
                 self.sink.add(TpaCycleError(f"lets of {self.key} depend on each other in a cycle: "
-                                            + " -> ".join(cyc), self.let_spans.get(cyc[0])))
+                                            + " -> ".join(cyc), self.let_edges[cyc[0]][cyc[1]]))
                 return
             state[n] = 1
             for m in sorted(self.let_edges.get(n, ())):
@@ -406,6 +414,25 @@ class _DynamicCompiler:
                 yield it
             elif isinstance(it, ast.Block):
                 stack += list(it.items)
+
+
+def _mentions(node, name: str) -> bool:
+    """Whether an expression's AST reads ``name`` (as a plain name or the head of ``name.x``)."""
+    if isinstance(node, ast.Name):
+        return node.id == name
+    if isinstance(node, ast.Attr):
+        return _mentions(node.obj, name)
+    if isinstance(node, ast.Index):
+        return _mentions(node.obj, name) or _mentions(node.index, name)
+    if isinstance(node, ast.Neg):
+        return _mentions(node.operand, name)
+    if isinstance(node, ast.BinOp):
+        return _mentions(node.left, name) or _mentions(node.right, name)
+    if isinstance(node, ast.Vec):
+        return any(_mentions(x, name) for x in node.items)
+    if isinstance(node, ast.Call):
+        return any(_mentions(x, name) for x in node.args)
+    return False
 
 
 class _NullSink:

@@ -401,6 +401,10 @@ def _build_call(e, memo):
             f0 = fargs[0]
             return lambda ctx: impl(f0(ctx))
         return lambda ctx: impl(*[f(ctx) for f in fargs])
+    args = e["args"]
+    if fn.name == "uniform" and all(a["k"] == "num" for a in args):
+        lo, width = float(args[0]["v"]), float(args[1]["v"]) - float(args[0]["v"])  # the common case, inlined
+        return _memoised(lambda ctx: lo + width * ctx.draw(), memo)
     if len(fargs) == 2:
         f0, f1 = fargs
         return _memoised(lambda ctx: impl(ctx.draw, f0(ctx), f1(ctx)), memo)

@@ -151,15 +151,16 @@ class Loader:
         if override:
             existing = self._lookup_key(table, key[len(prefix):], prefix)
             if existing is None:
-                self.sink.add(TpaNameError(f"override of unknown {what} '{key[len(prefix):]}'", node.span,
+                self.sink.add(TpaNameError(f"override of unknown {what} '{key[len(prefix):]}'", _name_span(node),
                                            hint=did_you_mean(key[len(prefix):], table)))
                 return
             table[existing] = Def(node, prefix)
             return
         if key in table:
-            prev = table[key].node.span
-            self.sink.add(TpaNameError(f"{what} '{key}' is already defined (at {prev})", node.span,
-                                       hint=f"write 'override' to replace it or 'extend' to add to it"))
+            prev = _name_span(table[key].node)
+            hint = "write 'override' to replace it" + (" or 'extend' to add to it" if what in ("node", "dynamic model")
+                                                        else "")
+            self.sink.add(TpaNameError(f"{what} '{key}' is already defined (at {prev})", _name_span(node), hint=hint))
             return
         table[key] = Def(node, prefix)
 
@@ -174,6 +175,15 @@ class Loader:
             table[key].extends.append((item, prefix))
             return
         self._define(table, prefix + name, item, prefix, item.mode == "override", what)
+
+
+def _name_span(node):
+    """Where a definition's name is written (the whole definition for a constant)."""
+    if isinstance(node, ast.Production):
+        return node.lhs.span
+    if isinstance(node, (ast.NodeDecl, ast.Dynamic)):
+        return node.name.span
+    return node.span
 
 
 def lookup(table: dict, name: str, prefix: str) -> str | None:

@@ -147,6 +147,9 @@ class _ToAst(Transformer):
 
     # -- top level -------------------------------------------------------------------------------
     def start(self, meta, items):
+        for x in items:
+            if isinstance(x, ast.Const) and "." in x.name and not x.override:
+                raise self._err(f"a constant's name cannot contain '.': '{x.name}'", x.span)
         return items
 
     def grammar_decl(self, meta, c):
@@ -158,7 +161,7 @@ class _ToAst(Transformer):
                           alias=str(c[1]) if len(c) > 1 else None)
 
     def const_decl(self, meta, c):
-        return ast.Const(span=self._span(meta), name=str(c[0]), expr=c[1])
+        return ast.Const(span=self._span(meta), name=str(c[0]), expr=c[1])  # str(qname): "a" or "ns.a"
 
     def start_decl(self, meta, c):
         return ast.Start(span=self._span(meta), symbol=c[0])

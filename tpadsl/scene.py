@@ -46,8 +46,15 @@ def build_scene(sampler, *, tree, objs, chosen, ctx, seed, index, attempts, reas
         o = n.get("_obj")
         if o is not None:
             attrs = {a: {} for a in o.plan.attrs}
+            labels, values = o.labels, o.values
             for f in o.plan.features:
-                attrs[f.attr][f.name] = {"label": o.labels[f.key], "value": _jsonv(o.values[f.key], f.is_int)}
+                v = values[f.key]
+                t = type(v)
+                if t is tuple and f.plain:
+                    v = list(v) if -math.inf < min(v) and max(v) < math.inf else _jsonv(v)
+                elif not (t is str or (t is float and f.plain and -math.inf < v < math.inf)):
+                    v = _jsonv(v, f.is_int)
+                attrs[f.attr][f.name] = {"label": labels[f.key], "value": v}
             out["attributes"] = attrs
         out["children"] = [node_json(c) for c in n["children"]]
         return out
