@@ -3,9 +3,10 @@
 ``check_scene(scene) -> list[str]`` returns every violation it finds in one scene dict:
 
 (a) every constraint of the dynamic model holds on its recorded operand values, with the eight
-    kinds written from the paper's definitions (appendix "Constraints"); fixed operands whose
-    text is a simple expression (numbers, vectors, ``role.Attr.feature[.c]``, + - * /, ``norm``,
-    ``with_y``) are also re-evaluated from the tree;
+    kinds written from the paper's definitions (appendix "Constraints"); each fixed operand's
+    recorded value also lies within what its text gives on the tree's final values (interval
+    arithmetic over numbers, vectors, ``role.Attr.feature[.c]``, + - ± * /, ``norm``, ``with_y``
+    and ``uniform(a, b)``; lets may take any value);
 (b) every operand with a ``ref`` has the value of the referenced feature in the tree, and the
     ref's role names that object;
 (c) every object's AABB (position +- size / 2) lies inside the domain; no two AABBs overlap;
@@ -16,8 +17,14 @@
     grammar/tpa_net.tpa; only for scenes of grammar ``tpa_net``);
 (h) dependent features (Young's modulus, Poisson ratio) take labels of their material's case.
 
-Also: object records agree with the tree (binds, bind labels, velocity = value * direction),
-and every ``reassigned`` entry names the label the tree now holds.
+(s) structure: node ids are unique, object records agree with the tree (binds, bind labels,
+    velocity = value * direction), every ``reassigned`` entry names the label the tree now holds,
+    and (``tpa_net`` only) the simulator family is MPM exactly when some material needs it.
+
+Each violation is a string starting with its check's tag, e.g. ``"(c) TargetObj_0 and ..."``.
+Values moved by constraints may lie outside every label's range; they must then carry the nearest
+label (as the paper's relabelling after constraints implies); values nothing moved must lie in
+their own label's range.
 """
 
 from __future__ import annotations
@@ -165,13 +172,51 @@ def constraint_violation(kind, values, fixed, params):
     return None
 
 
-# ---- a small evaluator for simple operand texts --------------------------------------------------------
+# ---- bounding fixed operands from their text ------------------------------------------------------------
+# A fixed operand's text is re-read with interval arithmetic over the final feature values:
+# numbers, inf, [x, y, z], role.Attr.feature[.x|.y|.z], + - ± * /, unary -, norm, with_y and
+# uniform(a, b) (any value in [a, b]); a let (a plain name) may take any value. Texts using anything
+# else (other functions) are skipped.
 class _Unknown(Exception):
     pass
 
 
+class _Iv:
+    """A closed interval of reals (lo == hi for a known value)."""
+
+    __slots__ = ("lo", "hi")
+
+    def __init__(self, lo, hi=None):
+        self.lo, self.hi = lo, (lo if hi is None else hi)
+
+
+def _iv_op(op, a, b):
+    if op == "+":
+        return _Iv(a.lo + b.lo, a.hi + b.hi)
+    if op == "-":
+        return _Iv(a.lo - b.hi, a.hi - b.lo)
+    if op == "±":
+        m = max(abs(b.lo), abs(b.hi))
+        return _Iv(a.lo - m, a.hi + m)
+    if op == "/":
+        if b.lo <= 0.0 <= b.hi:
+            raise _Unknown()
+        b = _Iv(1.0 / b.hi, 1.0 / b.lo)
+    ps = [x * y for x in (a.lo, a.hi) for y in (b.lo, b.hi)]
+    ps = [p for p in ps if not math.isnan(p)] or [0.0]
+    return _Iv(min(ps), max(ps))
+
+
+def _vop(op, a, b):
+    if _is_vec(a) or _is_vec(b):
+        av = a if _is_vec(a) else (a,) * 3
+        bv = b if _is_vec(b) else (b,) * 3
+        return tuple(_iv_op(op, x, y) for x, y in zip(av, bv))
+    return _iv_op(op, a, b)
+
+
 _TOKEN = re.compile(r"\s*(?:(\d+\.\d*(?:[eE][-+]?\d+)?|\d*\.\d+(?:[eE][-+]?\d+)?|\d+(?:[eE][-+]?\d+)?)"
-                    r"|([A-Za-z_][A-Za-z_0-9]*(?:\.[A-Za-z_][A-Za-z_0-9]*)*)|(.))")
+                    r"|([A-Za-z_][A-Za-z_0-9]*(?:\.[A-Za-z_][A-Za-z_0-9]*)*)|(\S))")
 
 
 def _tokens(text):
@@ -182,23 +227,13 @@ def _tokens(text):
             out.append(("num", float(num)))
         elif name is not None:
             out.append(("name", name))
-        elif ch is not None and not ch.isspace():
+        elif ch is not None:
             out.append(("op", ch))
     return out
 
 
-def _vop(op, a, b):
-    f = {"+": lambda x, y: x + y, "-": lambda x, y: x - y, "*": lambda x, y: x * y,
-         "/": lambda x, y: x / y}[op]
-    if _is_vec(a) or _is_vec(b):
-        av = a if _is_vec(a) else (a,) * 3
-        bv = b if _is_vec(b) else (b,) * 3
-        return tuple(f(x, y) for x, y in zip(av, bv))
-    return f(a, b)
-
-
 class _Eval:
-    """Evaluates operand texts made of numbers, vectors, role refs, + - * /, norm and with_y."""
+    """A recursive-descent reader of operand texts producing intervals (see above)."""
 
     def __init__(self, text, lookup):
         self.toks = _tokens(text)
@@ -223,7 +258,7 @@ class _Eval:
 
     def expr(self):
         v = self.term()
-        while self.peek() in (("op", "+"), ("op", "-")):
+        while self.peek() in (("op", "+"), ("op", "-"), ("op", "±")):
             op = self.take()[1]
             v = _vop(op, v, self.term())
         return v
@@ -239,14 +274,24 @@ class _Eval:
         if self.peek() == ("op", "-"):
             self.take()
             v = self.unary()
-            return tuple(-x for x in v) if _is_vec(v) else -v
+            neg = lambda x: _Iv(-x.hi, -x.lo)  # noqa: E731
+            return tuple(neg(x) for x in v) if _is_vec(v) else neg(v)
         return self.atom()
+
+    def args(self):
+        self.take("op", "(")
+        out = [self.expr()]
+        while self.peek() == ("op", ","):
+            self.take()
+            out.append(self.expr())
+        self.take("op", ")")
+        return out
 
     def atom(self):
         kind, val = self.peek()
         if kind == "num":
             self.take()
-            return val
+            return _Iv(val)
         if kind == "op" and val == "(":
             self.take()
             v = self.expr()
@@ -261,33 +306,54 @@ class _Eval:
             self.take("op", "]")
             if any(_is_vec(x) for x in items):
                 raise _Unknown()
-            return tuple(float(x) for x in items)
-        if kind == "name":
-            self.take()
-            if val == "inf":
-                return INF
-            if val in ("norm", "with_y"):
-                self.take("op", "(")
-                args = [self.expr()]
-                while self.peek() == ("op", ","):
-                    self.take()
-                    args.append(self.expr())
-                self.take("op", ")")
-                if val == "norm" and len(args) == 1 and _is_vec(args[0]):
-                    return _norm(args[0])
-                if val == "with_y" and len(args) == 2 and _is_vec(args[0]) and not _is_vec(args[1]):
-                    return (args[0][0], args[1], args[0][2])
-                raise _Unknown()
-            return self.lookup(val)
-        raise _Unknown()
+            return tuple(items)
+        if kind != "name":
+            raise _Unknown()
+        self.take()
+        if val == "inf":
+            return _Iv(INF)
+        if val in ("norm", "with_y", "uniform"):
+            a = self.args()
+            if val == "norm" and len(a) == 1 and _is_vec(a[0]):
+                sq = [_iv_op("*", x, x) if x.lo >= 0 or x.hi <= 0 else _Iv(0.0, max(x.lo * x.lo, x.hi * x.hi))
+                      for x in a[0]]
+                return _Iv(math.sqrt(sum(x.lo for x in sq)), math.sqrt(sum(x.hi for x in sq)))
+            if val == "with_y" and len(a) == 2 and not _is_vec(a[1]):
+                v = a[0] if _is_vec(a[0]) else (a[0],) * 3
+                return (v[0], a[1], v[2])
+            if val == "uniform" and len(a) == 2 and not _is_vec(a[0]) and not _is_vec(a[1]):
+                return _Iv(a[0].lo, a[1].hi)
+            raise _Unknown()
+        if "." not in val:  # a let: any value
+            return _Iv(-INF, INF)
+        v = self.lookup(val)
+        return tuple(_Iv(x) for x in v) if _is_vec(v) else _Iv(v)
 
 
 def _eval_text(text, lookup):
-    """The value of a simple operand text, or None when it uses anything else (draws, lets, ±)."""
+    """The interval(s) a simple operand text can take, or None when it uses anything else."""
     try:
         return _Eval(text, lookup).run()
-    except (_Unknown, ZeroDivisionError, KeyError, IndexError, TypeError):
+    except (_Unknown, ZeroDivisionError, KeyError, IndexError, TypeError, ValueError, OverflowError):
         return None
+
+
+def _in_iv(x, iv, tol=1e-9):
+    if math.isnan(iv.lo) or math.isnan(iv.hi):
+        return True
+    if iv.lo == iv.hi:
+        return _close(x, iv.lo, tol)
+    s = tol * max(1.0, abs(x))
+    return iv.lo - s <= x <= iv.hi + s
+
+
+def _fits_text(value, ev):
+    """Whether an operand value lies in the intervals its text evaluates to."""
+    if _is_vec(value) and not _is_vec(ev):  # a let of unknown type, or a scalar broadcast
+        ev = (ev,) * 3
+    if _is_vec(ev):
+        return _is_vec(value) and len(value) == 3 and all(_in_iv(x, iv) for x, iv in zip(value, ev))
+    return isinstance(value, float) and _in_iv(value, ev)
 
 
 # ---- the tree -------------------------------------------------------------------------------------------
@@ -412,7 +478,8 @@ DEPENDENT = {  # symbol -> feature key -> (the feature it depends on, case label
     "Render": {"Camera.camera": ("Camera.viewpoint", CAMERA)},
 }
 FEATURES = {  # symbol -> the features its nodes have
-    sym: set(LABELS.get(sym, ())) | set(DEPENDENT.get(sym, ())) for sym in ("Env", "TargetObj", "CollisionObj", "Render")
+    sym: set(LABELS.get(sym, ())) | set(DEPENDENT.get(sym, ()))
+    for sym in ("Env", "TargetObj", "CollisionObj", "Render")
 }
 
 
@@ -469,9 +536,9 @@ def _region_distance(region, value, node):
     return INF
 
 
-def _check_label(where, label, value, regions, node, movable, problems):
+def _check_label(where, label, value, regions, node, movable, problems, tag="g"):
     if label not in regions:
-        problems.append(f"(g) {where}: label {label!r} is not one of {sorted(regions)}")
+        problems.append(f"({tag}) {where}: label {label!r} is not one of {sorted(regions)}")
         return
     dists = {name: _region_distance(r, value, node) for name, r in regions.items()}
     mine = dists[label]
@@ -480,12 +547,12 @@ def _check_label(where, label, value, regions, node, movable, problems):
     best = min(dists.values())
     if best == 0.0:
         inside = sorted(n for n, d in dists.items() if d == 0.0)
-        problems.append(f"(g) {where}: value {value!r} has label {label!r} but lies in {inside}")
+        problems.append(f"({tag}) {where}: value {value!r} has label {label!r} but lies in {inside}")
     elif not movable:
-        problems.append(f"(g) {where}: value {value!r} lies outside its label {label!r} (and outside every label)")
+        problems.append(f"({tag}) {where}: value {value!r} lies outside its label {label!r} (and outside every label)")
     elif mine > best * (1 + 1e-9) + 1e-12:
         nearest = sorted(n for n, d in dists.items() if d <= best * (1 + 1e-9) + 1e-12)
-        problems.append(f"(g) {where}: value {value!r} lies in no label; {label!r} is not the nearest ({nearest})")
+        problems.append(f"({tag}) {where}: value {value!r} lies in no label; {label!r} is not the nearest ({nearest})")
 
 
 def _check_labels(nodes, movable, problems):
@@ -508,10 +575,10 @@ def _check_labels(nodes, movable, problems):
                 continue
             case = cases.get(grec["label"])
             if case is None:
-                problems.append(f"(g) {nid}.{key}: no case for {given} = {grec['label']!r}")
+                problems.append(f"(h) {nid}.{key}: no case for {given} = {grec['label']!r}")
                 continue
             _check_label(f"{nid}.{key} (case {grec['label']})", rec["label"], _val(rec["value"]), case, node,
-                         (nid, key) in movable, problems)
+                         (nid, key) in movable, problems, tag="h")
 
 
 # ---- the whole scene --------------------------------------------------------------------------------------
@@ -562,10 +629,12 @@ def _check_objects(scene, objects, nodes, problems):
                 if rec is None:
                     continue
                 if name in binds and not _same_value(_val(binds[name]), _val(rec["value"]), 0.0):
-                    problems.append(f"(s) {oid}: bind {name} = {binds[name]!r} but the tree's {key} is {rec['value']!r}")
+                    problems.append(f"(s) {oid}: bind {name} = {binds[name]!r} but the tree's {key} is "
+                                    f"{rec['value']!r}")
                 bl = o.get("bind_labels", {}).get(name)
                 if bl is not None and bl != rec["label"]:
-                    problems.append(f"(s) {oid}: bind label {name} = {bl!r} but the tree's {key} label is {rec['label']!r}")
+                    problems.append(f"(s) {oid}: bind label {name} = {bl!r} but the tree's {key} label is "
+                                    f"{rec['label']!r}")
         vv, vd = binds.get("velocity_value"), binds.get("velocity_direction")
         if vd is not None:
             d = _val(vd)
@@ -675,11 +744,10 @@ def _check_constraints(scene, roles, nodes, problems):
                 movable.add((ref.get("object"), ref.get("feature")))
             elif op.get("fixed"):
                 ev = _eval_text(op.get("text", ""), lookup)
-                if ev is not None and not _same_value(_val(list(ev)) if _is_vec(ev) else float(ev), v, 1e-12):
-                    problems.append(f"(a) {where}: fixed operand {oi} ({op.get('text')}) = {op['value']!r} but "
-                                    f"evaluates to {ev!r} on the tree")
-            if ref is None and not op.get("fixed"):
-                continue
+                if ev is not None and not _fits_text(v, ev):
+                    shown = [(x.lo, x.hi) for x in ev] if _is_vec(ev) else (ev.lo, ev.hi)
+                    problems.append(f"(a) {where}: fixed operand {oi} ({op.get('text')}) = {op['value']!r} lies "
+                                    f"outside {shown}, what its text gives on the tree")
             if ref is not None and not all(math.isfinite(x) for x in (v if _is_vec(v) else (v,)) if
                                            isinstance(x, float)):
                 problems.append(f"(a) {where}: operand {oi} ({op.get('text')}) is not finite: {op['value']!r}")

@@ -18,10 +18,11 @@ CHUNK = 64
 _WORKER: dict = {}
 
 
-def _init_worker(ir: dict, source, output, max_attempts):
+def _init_worker(ir: dict, source, output, max_attempts, captions=None):
     prog = Program.from_ir(ir)
     _WORKER["sampler"] = Sampler(prog, source=source, max_attempts=max_attempts)
     _WORKER["output"] = Path(output) if output else None
+    _WORKER["captions"] = (prog.ir, prog.hash, captions) if captions is not None else None
 
 
 def _run_chunk(args):
@@ -40,11 +41,14 @@ def _run_chunk(args):
             texts.append(text)
         else:
             write_atomic(out / scene_filename(i), text)
+            if _WORKER.get("captions") is not None:     # scene_NNNNNN.captions.json beside the scene
+                from .captions.cli import write_scene_captions
+                write_scene_captions(*_WORKER["captions"], scene, out)
     return len(indices) - len(failed), models, failed, texts
 
 
 def sample_many(program: Program, *, source, seed, start, count, output=None, workers=1, max_attempts=None,
-                progress=False) -> dict:
+                progress=False, captions=None) -> dict:
     """Sample scenes start .. start+count-1 of ``seed``; write them to ``output`` (a directory) or stdout."""
     max_attempts = max_attempts or MAX_ATTEMPTS
     out = Path(output) if output else None
@@ -69,12 +73,12 @@ def sample_many(program: Program, *, source, seed, start, count, output=None, wo
             print(f"  {written + len(failed)}/{count} scenes ({written / (now - t0):.0f}/s)", file=sys.stderr)
 
     if workers <= 1 or len(chunks) <= 1:
-        _init_worker(program.ir, source, output, max_attempts)
+        _init_worker(program.ir, source, output, max_attempts, captions)
         for ch in chunks:
             consume(_run_chunk(ch))
     else:
         ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(program.ir, source, output, max_attempts)) as pool:
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(program.ir, source, output, max_attempts, captions)) as pool:
             for res in pool.imap(_run_chunk, chunks):
                 consume(res)
     failed.sort(key=lambda f: f["index"])

@@ -47,9 +47,29 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--ir", help="with --replay: grammar or IR to use instead of the one the scene names")
     s.add_argument("-I", "--include", action="append", default=[], metavar="DIR")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    from .captions.cli import add_caption_options, add_commands as add_caption_commands   # cheap: no torch
+    add_caption_options(s)
+    add_caption_commands(sub)
 
     b = sub.add_parser("backends", help="list installed simulator and renderer backends")
     b.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+
+    r = sub.add_parser("render", help="render scenes to multi-view videos and ground truth (Blender)")
+    r.add_argument("scene_dir", metavar="SCENE_DIR",
+                   help="scene file, directory with scene.json, or directory of scene_*.json files")
+    r.add_argument("--views", type=int, default=4, help="camera views on a ring (default 4)")
+    r.add_argument("--engine", choices=["cycles", "workbench", "eevee"], default="cycles",
+                   help="cycles (default, denoised) or a fast preview engine")
+    r.add_argument("--resolution", type=int, default=256, help="square image size in pixels (default 256)")
+    r.add_argument("--samples", type=int, default=None, help="samples per pixel (default 8)")
+    r.add_argument("--frames", default=None, metavar="START:STOP[:STEP]", help="simulated frames to render (default all)")
+    r.add_argument("--device", default="cpu", help="cpu (default) or cuda[:N]")
+    r.add_argument("-o", "--output", default=None, help="output root (default: <scene dir>/render)")
+    r.add_argument("--overwrite", action="store_true", help="replace existing renders")
+    r.add_argument("--timeout", type=float, default=3600.0, help="seconds per scene before Blender is stopped")
+
+    from .assets.cli import add_parser as add_assets_parser   # cheap: no trimesh/warp at import
+    add_assets_parser(sub)
     return p
 
 
@@ -135,10 +155,17 @@ def _cmd_sample(args) -> int:
                             include=args.include)
     source = args.grammar or default_grammar()
     prog = load_program(source, args.include)
+    captions = None
+    if args.captions:
+        if args.captions < 0 or not args.output:
+            print("tpadsl sample: --captions N needs N >= 1 and -o DIR", file=sys.stderr)
+            return EXIT_USAGE
+        from .captions.cli import config_from_args
+        captions = config_from_args(args, args.captions)
     t0 = time.perf_counter()
     report = batch.sample_many(prog, source=source, seed=args.seed, start=args.start, count=args.count,
                                output=args.output, workers=args.workers, max_attempts=args.max_attempts,
-                               progress=not args.quiet and args.output is not None)
+                               progress=not args.quiet and args.output is not None, captions=captions)
     dt = time.perf_counter() - t0
     if args.output and not args.quiet:
         print(f"{report['written']} scenes written to {args.output} in {dt:.2f} s "
@@ -150,6 +177,47 @@ def _cmd_sample(args) -> int:
 
 
 _COMMANDS = {"compile": _cmd_compile, "check": _cmd_check, "sample": _cmd_sample, "backends": _cmd_backends}
+
+
+def _cmd_describe(args) -> int:
+    from .captions.cli import cmd_describe
+    return cmd_describe(args)
+
+
+def _cmd_vocab(args) -> int:
+    from .captions.cli import cmd_vocab
+    return cmd_vocab(args)
+
+
+_COMMANDS.update(describe=_cmd_describe, vocab=_cmd_vocab)
+
+
+def _cmd_render(args) -> int:
+    from .backends import load_backend
+    frames = None
+    if args.frames:
+        try:
+            frames = slice(*[int(x) if x else None for x in args.frames.split(":")])
+        except (TypeError, ValueError):
+            print(f"tpadsl render: --frames must be START:STOP[:STEP], got {args.frames!r}", file=sys.stderr)
+            return EXIT_USAGE
+    options = {"engine": args.engine, "frames": frames, "overwrite": args.overwrite, "timeout_s": args.timeout}
+    if args.samples is not None:
+        options["samples"] = args.samples
+    renderer = load_backend("blender", **options)
+    return renderer.render_path(args.scene_dir, views=args.views, resolution=(args.resolution, args.resolution),
+                                device=args.device, output=args.output)
+
+
+_COMMANDS.update(render=_cmd_render)
+
+
+def _cmd_assets(args) -> int:
+    from .assets.cli import cmd_assets
+    return cmd_assets(args)
+
+
+_COMMANDS.update(assets=_cmd_assets)
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -28,6 +28,7 @@ FEATURE_TYPES = {"real": "real", "int": "real", "vec3": "vec3", "dir": "vec3", "
 POOL_TAGS = ("target", "collision")
 NODE_TAGS = {"abstract", "target", "collision", "static", "environment", "render"}
 DEFAULT_COUNTS = {"+": (1, 3), "*": (0, 2), "?": (0, 1), None: (1, 1)}
+MAX_COUNT = 1000  # most children of one kind a production may make (a bound on memory, not on physics)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -371,8 +372,7 @@ class _Compiler:
             parts = list(ext.path.parts)
             nkey, rest = self._node_of_path(parts, prefix)
             if nkey is None:
-                self.sink.add(TpaNameError(f"extend feature: unknown node in '{ext.path}'", ext.path.span,
-                                           hint=did_you_mean(parts[0], self.nodes) if parts else None))
+                self.sink.add(self._bad_feature_path("extend feature", ext.path, prefix))
                 continue
             sub = ast.Path(span=ext.path.span, parts=tuple(rest))
             f = self._find_path(self.nodes[nkey], sub)
@@ -453,13 +453,15 @@ class _Compiler:
                     if e["t"] != want:
                         self.sink.add(TpaTypeError(f"label '{lab.name}' of {d.type} feature '{f.key}' has a "
                                                    f"{e['t']} value", lab.expr.span))
+                    if e["k"] == "num" and not all(math.isfinite(x) for x in _flat(e["v"])):
+                        self.sink.add(TpaTypeError(f"label '{lab.name}' has an infinite value", lab.expr.span))
                     if not lab.draw and is_random(e):
                         self.sink.add(TpaTypeError(f"label '{lab.name}' uses '=' but its value is random",
                                                    lab.expr.span, hint="write '~' to draw from a distribution"))
                     deps += [n["f"] for n in walk(e) if n["k"] == "feat"]
                 w = 1.0 if lab.weight is None else lab.weight
                 if not math.isfinite(w) or w < 0:
-                    self.sink.add(TpaTypeError(f"label weight must be a non-negative number", lab.span))
+                    self.sink.add(TpaTypeError("a label weight must be a finite, non-negative number", lab.span))
                 idxs.append(len(labels))
                 labels.append({"name": lab.name, "weight": w, "expr": e, "span": str(lab.span)})
             anchor = case.span if case else d.span
@@ -549,7 +551,9 @@ class _Compiler:
         elif d.productions:
             start = next(iter(d.productions))
         else:
-            raise TpaUnsatisfiableError("the grammar has no productions and no start symbol")
+            top = self.d.files[0] if self.d.files else "<string>"
+            raise TpaUnsatisfiableError("the grammar has no productions and no start symbol",
+                                        Span(file=top, line=1, col=1, end_line=1, end_col=1))
         prods = {}
         for key, df in d.productions.items():
             prods[key] = self._production_ir(key, df)
@@ -589,7 +593,7 @@ class _Compiler:
             for t in df.node.terms:
                 if lookup(self.d.productions, str(t.symbol), df.prefix) == sym or str(t.symbol) == sym:
                     return t.symbol.span
-        return None
+        return self.d.start[0].symbol.span if self.d.start else None
 
     def _production_ir(self, key, df):
         p: ast.Production = df.node
@@ -622,13 +626,18 @@ class _Compiler:
             return {"values": list(range(lo, hi + 1)), "weights": [1.0] * (hi - lo + 1)}
         if t.repeat is None or t.repeat == "?":
             self.sink.add(TpaTypeError("a count '[..]' needs '+' or '*' after the symbol", c.span))
+        big = max([n for n, _ in c.weights] if c.weights else [c.lo, c.hi])
+        if big > MAX_COUNT:
+            self.sink.add(TpaTypeError(f"a count of {big} is too large: at most {MAX_COUNT}", c.span))
+            self.symbols_complete = False
+            return {"values": [1], "weights": [1.0]}
         if c.weights:
             values = [n for n, _ in c.weights]
             weights = [w for _, w in c.weights]
             if len(set(values)) != len(values):
                 self.sink.add(TpaTypeError("a count appears twice", c.span))
-            if any(w < 0 for w in weights) or sum(weights) <= 0:
-                self.sink.add(TpaTypeError("count weights must be non-negative and not all zero", c.span))
+            if not all(math.isfinite(w) and w >= 0 for w in weights) or sum(weights) <= 0:
+                self.sink.add(TpaTypeError("count weights must be finite, non-negative and not all zero", c.span))
                 self.symbols_complete = False
         else:
             if c.lo > c.hi:
@@ -710,6 +719,9 @@ class _Compiler:
             self.sink.add(TpaTypeError("a domain is 'domain [x0, y0, z0] .. [x1, y1, z1]' with constant vectors",
                                        dd.span))
             return {"min": [-1.0, 0.0, -1.0], "max": [1.0, 2.0, 1.0]}
+        if not all(math.isfinite(x) for x in lo["v"] + hi["v"]):
+            self.sink.add(TpaTypeError("the domain must be finite", dd.span))
+            return {"min": [-1.0, 0.0, -1.0], "max": [1.0, 2.0, 1.0]}
         if any(a >= b for a, b in zip(lo["v"], hi["v"])):
             self.sink.add(TpaUnsatisfiableError("the domain is empty: each lower bound must be below its upper "
                                                 "bound", dd.span))
@@ -768,11 +780,17 @@ class _Compiler:
         parts = list(path.parts)
         node, rest = self._node_of_path(parts, prefix)
         if node is None:
-            self.sink.add(TpaNameError(f"unknown node in '{path}'", path.span,
-                                       hint=did_you_mean(parts[0], self.nodes)))
+            self.sink.add(self._bad_feature_path("lexicon", path, prefix))
             return None
         f = self._find_path(self.nodes[node], ast.Path(span=path.span, parts=tuple(rest)))
         return (node, f) if f else None
+
+    def _bad_feature_path(self, where: str, path: ast.Path, prefix: str) -> TpaNameError:
+        if lookup(self.nodes, str(path), prefix) is not None:
+            return TpaNameError(f"{where}: '{path}' is a node; name one of its features", path.span,
+                                hint=f"write '{path}.ATTRIBUTE.FEATURE'")
+        return TpaNameError(f"{where}: unknown node in '{path}'", path.span,
+                            hint=did_you_mean(path.parts[0], self.nodes))
 
     def _node_of_path(self, parts, prefix):
         """``Node.Attr.feature`` or ``ns.Node.feature`` -> (node key, feature parts); longest node name first."""
@@ -841,6 +859,10 @@ def _label_names(f: FeatDef) -> list[str]:
     for c in f.cases:
         names += [lab.name for lab in c.labels if lab.name not in names]
     return names
+
+
+def _flat(v) -> list:
+    return list(v) if isinstance(v, list) else [v]
 
 
 def _reach(s, symbols):

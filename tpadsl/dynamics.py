@@ -18,6 +18,7 @@ from .constraints import KINDS, holds
 from .errors import (TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean)
 from .exprs import Scope, _Fail, build_region, evaluate, is_const, is_random, resolve, to_text, walk
 from .loader import lookup
+from .span import Span
 
 
 def compile_dynamics(comp, pools) -> dict:
@@ -34,7 +35,10 @@ def compile_dynamics(comp, pools) -> dict:
 def _first_span(comp):
     for df in list(comp.d.productions.values()) + list(comp.d.nodes.values()):
         return df.node.span
-    return None
+    if comp.d.start is not None:
+        return comp.d.start[0].span
+    top = comp.d.files[0] if comp.d.files else "<string>"
+    return Span(file=top, line=1, col=1, end_line=1, end_col=1)
 
 
 class _DynamicCompiler:
@@ -54,6 +58,14 @@ class _DynamicCompiler:
         for it in items:
             if isinstance(it, ast.Block) and it.kind == "relation":
                 self.relation_roles[it.name] = {r.name: r for r in it.items if isinstance(r, ast.Role)}
+        self.variant_names = set()
+        stack = list(items)
+        while stack:
+            it = stack.pop()
+            if isinstance(it, ast.Block):
+                if it.kind == "variant":
+                    self.variant_names.add(it.name)
+                stack += list(it.items)
         block = self._block(None, items, roles={}, lets={}, top=True, in_relation=None)
         relations = block.pop("relations")
         self._let_cycles()
@@ -78,13 +90,14 @@ class _DynamicCompiler:
         if blk is not None:
             out["span"] = str(blk.span)
             if blk.weight is not None and (not math.isfinite(blk.weight) or blk.weight < 0):
-                self.sink.add(TpaTypeError("a weight must be a non-negative number", blk.span))
+                self.sink.add(TpaTypeError("a weight must be a finite, non-negative number", blk.span))
             for cond in blk.conds:
                 out["conds"].append({"key": cond.key, "negate": cond.negate, "value": cond.value})
+                known = set(self.relation_roles) | {"none"} if cond.key == "relation" else self.variant_names
+                if cond.value not in known:
+                    self.sink.add(TpaNameError(f"dynamic model {self.key} has no {cond.key} '{cond.value}'",
+                                               cond.span, hint=did_you_mean(cond.value, known)))
                 if cond.key == "relation" and not cond.negate:
-                    if cond.value not in self.relation_roles and cond.value != "none":
-                        self.sink.add(TpaNameError(f"dynamic model {self.key} has no relation '{cond.value}'",
-                                                   cond.span, hint=did_you_mean(cond.value, self.relation_roles)))
                     for rname, r in self.relation_roles.get(cond.value, {}).items():
                         roles.setdefault(rname, self._role_resolver(r))
         for it in items:
@@ -100,6 +113,10 @@ class _DynamicCompiler:
             if isinstance(it, ast.Let):
                 if any(l["name"] == it.name for l in out["lets"]):
                     self.sink.add(TpaNameError(f"let '{it.name}' is defined twice in one block", it.span))
+                    continue
+                if it.name in roles:
+                    self.sink.add(TpaNameError(f"let '{it.name}' has the name of a role", it.span,
+                                               hint="rename the let"))
                     continue
                 inner = {k: v for k, v in scope_lets.items() if k != it.name}
                 if (it.name not in roles and it.name not in self.c.const_scope(self.df.prefix)
@@ -265,7 +282,12 @@ class _DynamicCompiler:
                 continue
             ops.append({"fixed": op.fixed, "expr": e, "text": to_text(e), "span": str(op.span), "_ast": op})
         params = {}
+        seen = set()
         for name, expr, span in it.kwargs:
+            if name in seen:
+                self.sink.add(TpaNameError(f"parameter '{name}' is given twice", span))
+                continue
+            seen.add(name)
             if name not in kind.params:
                 self.sink.add(TpaNameError(f"{it.kind} has no parameter '{name}'", span,
                                            hint=did_you_mean(name, kind.params) or
@@ -346,6 +368,11 @@ class _DynamicCompiler:
                         and not is_random(o["expr"])]
         if kind.family == "dir":
             crit = [v for i, v in fixed_consts]
+            for i, v in fixed_consts:
+                if isinstance(v, tuple) and not any(v):
+                    self.sink.add(TpaUnsatisfiableError(f"{it.kind} can never hold: the zero vector has no "
+                                                        "direction", ops[i]["_ast"].span))
+                    return
             for a in range(len(crit)):
                 for b in range(a + 1, len(crit)):
                     if not holds(it.kind, [crit[a], crit[b]], [True, False], params):

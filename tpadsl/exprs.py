@@ -82,6 +82,20 @@ def _components(e, rest, span, sink):
 
 
 def _res(node, scope: Scope, sink: ErrorSink) -> dict:
+    e = _res_node(node, scope, sink)
+    if e["k"] == "num" and _has_nan(e["v"]):
+        # Folding gave NaN (0 / 0, inf - inf, sqrt(-1), ...): no value can satisfy or stand for it.
+        _fail(sink, TpaTypeError("this expression is not a number (NaN) when evaluated", node.span))
+    return e
+
+
+def _has_nan(v) -> bool:
+    if isinstance(v, (list, tuple)):
+        return any(_has_nan(x) for x in v)
+    return isinstance(v, float) and math.isnan(v)
+
+
+def _res_node(node, scope: Scope, sink: ErrorSink) -> dict:
     if isinstance(node, ast.Num):
         return {"k": "num", "v": node.value, "t": "real"}
     if isinstance(node, ast.Str):
@@ -198,6 +212,8 @@ def _call(node: ast.Call, scope: Scope, sink):
 
 
 def _arity(fn):
+    if fn.arities:
+        return " or ".join(str(n) for n in fn.arities)
     if fn.params and fn.params[-1].endswith("*"):
         return f"at least {len(fn.params)}"
     return str(len(fn.params))

@@ -34,8 +34,11 @@ class Function:
     support: Callable | None = None  # support(*arg_regions) -> region
     doc: str = ""
     check: Callable | None = None  # check(*const_args) -> error message or None
+    arities: tuple[int, ...] = ()  # the accepted argument counts, when `params` alone can't say
 
     def arity_ok(self, n: int) -> bool:
+        if self.arities:
+            return n in self.arities
         if self.params and self.params[-1].endswith("*"):
             return n >= len(self.params) - 1 + 1
         return n == len(self.params)
@@ -111,6 +114,12 @@ def _uniform(draw, a, b):
     return a + (b - a) * draw()
 
 
+def _check_finite_range(a, b):
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return "the bounds must be finite"
+    return _check_range(a, b)
+
+
 def _check_range(a, b):
     if a > b:
         return f"empty range: lower bound {a:g} is above upper bound {b:g}"
@@ -123,8 +132,8 @@ def _loguniform(draw, a, b):
 
 def _check_log(a, b):
     if a <= 0 or b <= 0:
-        return "loguniform needs positive bounds"
-    return _check_range(a, b)
+        return "needs positive bounds"
+    return _check_finite_range(a, b)
 
 
 def _normal(draw, mu, sigma, lo=-math.inf, hi=math.inf):
@@ -184,12 +193,12 @@ def _check_axis(axis, *rest):
 def _check_ring(axis, a0, a1):
     msg = _check_axis(axis, a0, a1)
     if msg is None and isinstance(a0, float) and isinstance(a1, float) and a0 > a1:
-        return "ring: the smaller angle comes first"
+        return "the smaller angle comes first"
     return msg
 
 
 register(Function(name="uniform", params=("real", "real"), result="real", random=True, impl=_uniform,
-                  support=lambda a, b: R.interval(R.lo(a), R.hi(b)), check=_check_range,
+                  support=lambda a, b: R.interval(R.lo(a), R.hi(b)), check=_check_finite_range,
                   doc="uniform(a, b): uniform on [a, b]"))
 register(Function(name="loguniform", params=("real", "real"), result="real", random=True, impl=_loguniform,
                   support=lambda a, b: R.interval(R.lo(a), R.hi(b)), check=_check_log,
@@ -197,12 +206,11 @@ register(Function(name="loguniform", params=("real", "real"), result="real", ran
 register(Function(name="normal", params=("real", "real", "real*"), result="real", random=True, impl=_normal,
                   support=lambda mu, s, lo=None, hi=None: R.interval(R.lo(lo) if lo is not None else -math.inf,
                                                                      R.hi(hi) if hi is not None else math.inf),
-                  check=lambda mu, s, *b: ("normal needs a positive standard deviation" if s <= 0 else
-                                           (_check_range(*b) if len(b) == 2 else
-                                            ("normal takes 2 or 4 arguments" if b else None))),
-                  doc="normal(mu, sigma[, lo, hi]): normal, truncated to [lo, hi] when given"))
+                  check=lambda mu, s, *b: ("needs a positive standard deviation" if s <= 0 else
+                                           (_check_range(*b) if len(b) == 2 else None)),
+                  arities=(2, 4), doc="normal(mu, sigma[, lo, hi]): normal, truncated to [lo, hi] when given"))
 register(Function(name="randint", params=("real", "real"), result="real", random=True, impl=_randint,
-                  support=lambda a, b: R.interval(R.lo(a), R.hi(b)), check=_check_range,
+                  support=lambda a, b: R.interval(R.lo(a), R.hi(b)), check=_check_finite_range,
                   doc="randint(a, b): a whole number uniform in {a, ..., b}"))
 register(Function(name="choice", params=("any*",), result="same", random=True, impl=_choice,
                   support=lambda *xs: R.union(xs), doc="choice(x1, x2, ...): one of the values, uniformly"))

@@ -56,6 +56,8 @@ class Loader:
         self.defs = Definitions()
         self._loading: list[Path] = []
         self._loaded: set[tuple[Path, str]] = set()
+        self._singletons: dict[str, tuple] = {}  # what -> (import depth, file, span)
+        self._depth = 0  # 1 while in the top file, 2 in a file it imports, ...
 
     # -- files -----------------------------------------------------------------------------------
     def load_file(self, path, *, display: str | None = None) -> None:
@@ -73,9 +75,11 @@ class Loader:
             self.defs.files.append(filename)
         if real_path is not None:
             self._loading.append(real_path)
+        self._depth += 1
         try:
             self._module(module, prefix, real_path.parent if real_path else Path.cwd())
         finally:
+            self._depth -= 1
             if real_path is not None:
                 self._loading.pop()
 
@@ -116,17 +120,15 @@ class Loader:
             if isinstance(item, ast.Import):
                 self._import(item, prefix, base_dir)
             elif isinstance(item, ast.GrammarDecl):
-                if d.grammar is None or not prefix:
-                    d.grammar = item if not prefix else d.grammar or item
+                if self._singleton("grammar", item, module):
+                    d.grammar = item
             elif isinstance(item, ast.Const):
                 self._define(d.consts, prefix + item.name, item, prefix, item.override, "constant")
             elif isinstance(item, ast.Start):
-                if not prefix:
-                    d.start = (item, prefix)
-                elif d.start is None:
+                if self._singleton("start", item, module):
                     d.start = (item, prefix)
             elif isinstance(item, ast.Domain):
-                if not prefix or d.domain is None:
+                if self._singleton("domain", item, module):
                     d.domain = (item, prefix)
             elif isinstance(item, ast.Production):
                 self._define(d.productions, prefix + str(item.lhs), item, prefix, item.override, "production")
@@ -141,6 +143,22 @@ class Loader:
             elif isinstance(item, ast.Simulators):
                 rules = [(r, prefix) for r in item.rules]
                 d.sim_rules = rules + d.sim_rules if item.extend else d.sim_rules + rules
+
+    def _singleton(self, what: str, item, module: ast.Module) -> bool:
+        """Whether this ``grammar`` / ``start`` / ``domain`` declaration is the one in force.
+
+        One per file; the importing file's declaration wins over an imported one, whatever the
+        order of the statements; between two imported files the first one loaded wins.
+        """
+        depth = self._depth
+        prev = self._singletons.get(what)
+        if prev is not None and prev[1] == module.file:
+            self.sink.add(TpaNameError(f"a second '{what}' declaration (the first is at {prev[2]})", item.span))
+            return False
+        if prev is not None and prev[0] <= depth:
+            return False
+        self._singletons[what] = (depth, module.file, item.span)
+        return True
 
     def _lookup_key(self, table: dict, name: str, prefix: str) -> str | None:
         if prefix and prefix + name in table:

@@ -6,7 +6,7 @@ import functools
 import json
 import math
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, Transformer, Tree, v_args
 from lark.lexer import PatternStr
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
@@ -36,10 +36,13 @@ def parse(text: str, *, filename: str = "<string>") -> ast.Module:
     """Parse .tpa source text into an AST; raise :class:`TpaSyntaxError` on malformed text."""
     if not isinstance(text, str):
         raise TpaSyntaxError(f"expected text, got {type(text).__name__}")
+    if text.startswith("\ufeff"):  # a byte-order mark, as some editors write: not part of the program
+        text = text[1:]
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as exc:
         raise _syntax_error(exc, text, filename) from None
+    _check_depth(tree, filename)
     try:
         items = _ToAst(filename).transform(tree)
     except VisitError as exc:
@@ -48,6 +51,23 @@ def parse(text: str, *, filename: str = "<string>") -> ast.Module:
         raise
     span = Span(file=filename, line=1, col=1, end_line=1, end_col=1)
     return ast.Module(span=span, file=filename, items=tuple(items), text=text)
+
+
+MAX_DEPTH = 120
+"""Deepest nesting of the parse tree accepted; the passes after parsing recurse over the tree."""
+
+
+def _check_depth(tree: Tree, filename: str) -> None:
+    """Reject absurdly nested text (``- - - ... 1``) with an error instead of exhausting the stack."""
+    todo = [(tree, 1)]
+    while todo:
+        t, depth = todo.pop()
+        if depth > MAX_DEPTH:
+            meta = t.meta
+            line, col = (meta.line, meta.column) if not getattr(meta, "empty", True) else (1, 1)
+            raise TpaSyntaxError(f"the text is nested too deeply (more than {MAX_DEPTH} levels)",
+                                 Span(file=filename, line=line, col=col, end_line=line, end_col=col + 1))
+        todo += [(c, depth + 1) for c in t.children if isinstance(c, Tree)]
 
 
 def _syntax_error(exc: UnexpectedInput, text: str, filename: str) -> TpaSyntaxError:
@@ -132,9 +152,17 @@ class _ToAst(Transformer):
         return Span(file=self.file, line=tok.line, col=tok.column, end_line=tok.end_line or tok.line,
                     end_col=tok.end_column or tok.column + len(tok))
 
-    @staticmethod
-    def _string(tok: Token) -> str:
-        return json.loads(str(tok)) if "\\" in tok else str(tok)[1:-1]
+    def _string(self, tok: Token) -> str:
+        s = str(tok)
+        if "\\" not in s:
+            return s[1:-1]
+        try:
+            value = json.loads(s, strict=False)  # strict=False: a raw tab may stand in a string
+        except json.JSONDecodeError:
+            raise self._err(f"invalid escape in string {s}", self._tspan(tok)) from None
+        if any(0xD800 <= ord(ch) <= 0xDFFF for ch in value):
+            raise self._err(f"string {s} escapes half of a surrogate pair", self._tspan(tok))
+        return value
 
     def _err(self, msg: str, span: Span) -> TpaSyntaxError:
         return TpaSyntaxError(msg, span)

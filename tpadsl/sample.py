@@ -194,10 +194,10 @@ class Sampler:
         self.program, self.ir, self.source = program, ir, source
         self.max_attempts = max_attempts
         self.plans = {k: _NodePlan(n) for k, n in ir["nodes"].items() if k in ir["symbols"]}
-        self.symbols = ir["symbols"]
-        for s in self.symbols.values():
-            for c in s["children"]:
-                c["_cum"] = _cumulate(c["count"]["weights"])
+        # A private copy: the program's IR must stay exactly what its hash says.
+        self.symbols = {k: {**s, "children": [{**c, "_cum": _cumulate(c["count"]["weights"])}
+                                              for c in s["children"]]}
+                        for k, s in ir["symbols"].items()}
         self.models = [_Model(k, dm) for k, dm in ir["dynamics"].items()]
         self.pools = {k: set(v["nodes"]) for k, v in ir["pools"].items()}
         self.dmin, self.dmax = tuple(ir["domain"]["min"]), tuple(ir["domain"]["max"])
@@ -257,12 +257,17 @@ class Sampler:
 
     def _redraw(self, obj: Obj, f: _Feature, ctx: _Ctx):
         """A fresh value of feature f from the labels of its current case (label by weight)."""
+        return self._redraw_labelled(obj, f, ctx)[1]
+
+    def _redraw_labelled(self, obj: Obj, f: _Feature, ctx: _Ctx):
+        """(label, value): a fresh draw of feature f from a label of its current case."""
         saved = ctx.feats, ctx.memo
         ctx.feats, ctx.memo = obj.values, None
         labs, cum, total = f.case(obj)
-        v = f.finish(labs[_pick(cum, total, ctx.draw())].value(ctx))
+        lab = labs[_pick(cum, total, ctx.draw())]
+        v = f.finish(lab.value(ctx))
         ctx.feats, ctx.memo = saved
-        return v
+        return lab.name, v
 
     def _hull(self, obj: Obj, f: _Feature, ctx: _Ctx):
         saved = ctx.feats
@@ -575,7 +580,7 @@ class Sampler:
                 continue
             f = o.plan.by_key[o.plan.pos_key]
             for _ in range(PLACE_TRIES):
-                o.values[f.key] = self._redraw(o, f, ctx)
+                o.labels[f.key], o.values[f.key] = self._redraw_labelled(o, f, ctx)
                 if self._fits(o, placed) is None:
                     break
             else:

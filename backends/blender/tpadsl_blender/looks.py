@@ -1,0 +1,167 @@
+"""Materials, background textures and lighting in Blender (imported only inside the worker).
+
+Looks per physics material (``plan.LOOKS``): rubber (elastic), plastic (rigid and collision
+objects), water (clear, refractive, lightly tinted), snow (bright, rough, subsurface), mud (dark,
+wet, bumpy), sand (sandy, grainy, fully rough), granular (the object's colour, rough grains).
+Background presets are procedural node setups (no image files): checker, wood, marble, bricks,
+noise, plain.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import bpy
+
+
+def _mix(a, b, t):
+    return [a[i] * (1 - t) + b[i] * t for i in range(3)]
+
+
+def _principled(nt) -> Any:
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nt.nodes.new("ShaderNodeBsdfPrincipled")
+    nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return bsdf, out
+
+
+def _set(bsdf, **inputs) -> None:
+    for name, value in inputs.items():
+        key = name.replace("_", " ")
+        sock = bsdf.inputs.get(key)
+        if sock is not None:
+            sock.default_value = (*value, 1.0) if isinstance(value, (list, tuple)) else value
+
+
+def _bump(nt, bsdf, *, scale: float, strength: float, detail: float = 4.0) -> None:
+    noise = nt.nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = scale
+    noise.inputs["Detail"].default_value = detail
+    bump = nt.nodes.new("ShaderNodeBump")
+    bump.inputs["Strength"].default_value = strength
+    nt.links.new(noise.outputs["Fac"], bump.inputs["Height"])
+    nt.links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
+
+
+def object_material(obj: Mapping[str, Any]) -> bpy.types.Material:
+    """A material for one object from its colour, roughness (finish) and look."""
+    mat = bpy.data.materials.new(f"mat_{obj['id']}")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    bsdf, _ = _principled(nt)
+    color, rough, look = obj["color"], obj["roughness"], obj["look"]
+    mat.diffuse_color = (*color, 1.0)        # what Workbench shows
+    if look == "water":
+        _set(bsdf, Base_Color=_mix(color, [1, 1, 1], 0.75), Roughness=0.02, IOR=1.33,
+             Transmission_Weight=1.0)
+        mat.diffuse_color = (*_mix(color, [0.6, 0.8, 1.0], 0.6), 1.0)
+    elif look == "snow":
+        _set(bsdf, Base_Color=_mix(color, [0.95, 0.96, 1.0], 0.8), Roughness=0.85,
+             Subsurface_Weight=0.3)
+        _bump(nt, bsdf, scale=60.0, strength=0.15)
+    elif look == "mud":
+        _set(bsdf, Base_Color=_mix(color, [0.18, 0.11, 0.06], 0.7), Roughness=0.35)
+        _bump(nt, bsdf, scale=25.0, strength=0.3)
+    elif look == "sand":
+        _set(bsdf, Base_Color=_mix(color, [0.76, 0.62, 0.40], 0.7), Roughness=1.0)
+        _bump(nt, bsdf, scale=200.0, strength=0.4, detail=2.0)
+    elif look == "granular":
+        _set(bsdf, Base_Color=color, Roughness=max(rough, 0.7))
+        _bump(nt, bsdf, scale=120.0, strength=0.3, detail=2.0)
+    elif look == "rubber":
+        _set(bsdf, Base_Color=color, Roughness=rough, Specular_IOR_Level=0.3)
+    else:  # plastic
+        _set(bsdf, Base_Color=color, Roughness=rough)
+    return mat
+
+
+def _texture_color(nt, texture: str):
+    """The colour output socket of a background preset, in object coordinates [m]."""
+    coord = nt.nodes.new("ShaderNodeTexCoord")
+    n = nt.nodes
+    if texture == "checker":
+        t = n.new("ShaderNodeTexChecker")
+        t.inputs["Scale"].default_value = 1.0
+        t.inputs["Color1"].default_value = (0.8, 0.8, 0.8, 1)
+        t.inputs["Color2"].default_value = (0.2, 0.2, 0.2, 1)
+        mapping = n.new("ShaderNodeMapping")
+        mapping.inputs["Scale"].default_value = (2.0, 2.0, 2.0)   # 0.25 m squares
+        nt.links.new(coord.outputs["Object"], mapping.inputs["Vector"])
+        nt.links.new(mapping.outputs["Vector"], t.inputs["Vector"])
+        return t.outputs["Color"]
+    if texture == "bricks":
+        t = n.new("ShaderNodeTexBrick")
+        t.inputs["Scale"].default_value = 2.0
+        t.inputs["Color1"].default_value = (0.55, 0.2, 0.12, 1)
+        t.inputs["Color2"].default_value = (0.45, 0.16, 0.1, 1)
+        t.inputs["Mortar"].default_value = (0.75, 0.72, 0.68, 1)
+        nt.links.new(coord.outputs["Object"], t.inputs["Vector"])
+        return t.outputs["Color"]
+    if texture in ("wood", "marble"):
+        wave = n.new("ShaderNodeTexWave")
+        wave.inputs["Scale"].default_value = 3.0 if texture == "wood" else 1.5
+        wave.inputs["Distortion"].default_value = 4.0 if texture == "wood" else 12.0
+        wave.inputs["Detail"].default_value = 3.0 if texture == "wood" else 6.0
+        if texture == "wood":
+            wave.wave_type = "RINGS"
+        nt.links.new(coord.outputs["Object"], wave.inputs["Vector"])
+        ramp = n.new("ShaderNodeValToRGB")
+        a, b = ((0.35, 0.2, 0.09, 1), (0.6, 0.4, 0.2, 1)) if texture == "wood" \
+            else ((0.92, 0.92, 0.9, 1), (0.45, 0.47, 0.5, 1))
+        ramp.color_ramp.elements[0].color = a
+        ramp.color_ramp.elements[1].color = b
+        nt.links.new(wave.outputs["Fac"], ramp.inputs["Fac"])
+        return ramp.outputs["Color"]
+    if texture == "noise":
+        t = n.new("ShaderNodeTexNoise")
+        t.inputs["Scale"].default_value = 3.0
+        t.inputs["Detail"].default_value = 6.0
+        nt.links.new(coord.outputs["Object"], t.inputs["Vector"])
+        return t.outputs["Color"]
+    rgb = n.new("ShaderNodeRGB")
+    rgb.outputs[0].default_value = (0.6, 0.6, 0.58, 1)
+    return rgb.outputs[0]
+
+
+def background_material(texture: str, *, cull_backfaces: bool) -> bpy.types.Material:
+    """Material of the floor / box walls with a background preset texture.
+
+    ``cull_backfaces``: faces seen from behind are fully transparent, so a box's near walls
+    (seen from outside) let the cameras look in; annotation passes skip them too (alpha 0
+    is below the pass alpha threshold).
+    """
+    mat = bpy.data.materials.new(f"background_{texture}")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    bsdf, out = _principled(nt)
+    nt.links.new(_texture_color(nt, texture), bsdf.inputs["Base Color"])
+    _set(bsdf, Roughness=0.8 if texture != "marble" else 0.25)
+    if cull_backfaces:
+        geo = nt.nodes.new("ShaderNodeNewGeometry")
+        transparent = nt.nodes.new("ShaderNodeBsdfTransparent")
+        mix = nt.nodes.new("ShaderNodeMixShader")
+        nt.links.new(geo.outputs["Backfacing"], mix.inputs["Fac"])
+        nt.links.new(bsdf.outputs["BSDF"], mix.inputs[1])
+        nt.links.new(transparent.outputs["BSDF"], mix.inputs[2])
+        nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+        mat.use_backface_culling = True
+    mat.diffuse_color = (0.6, 0.6, 0.6, 1.0)
+    return mat
+
+
+def lighting(scene, light: float) -> None:
+    """World light of strength ``light`` (the grammar's Background.light, Bright 2.5-4, Dark
+    0.2-0.6) as a sky colour, plus a sun whose strength scales with it for shadows."""
+    world = bpy.data.worlds.new("world")
+    scene.world = world
+    world.use_nodes = True
+    bg = world.node_tree.nodes["Background"]
+    bg.inputs["Color"].default_value = (0.75, 0.82, 0.95, 1.0)
+    bg.inputs["Strength"].default_value = 0.35 * light
+    sun_data = bpy.data.lights.new("sun", type="SUN")
+    sun_data.energy = 1.0 * light
+    sun_data.angle = 0.1
+    sun = bpy.data.objects.new("sun", sun_data)
+    sun.rotation_euler = (0.7, 0.25, 0.6)
+    scene.collection.objects.link(sun)

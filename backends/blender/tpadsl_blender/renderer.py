@@ -1,0 +1,381 @@
+"""``RendererBlender``: the ``blender`` renderer backend (multi-view video + ground truth).
+
+One Blender process per scene (:mod:`tpadsl_blender.worker`); this process plans the cameras,
+starts the worker with a timeout, encodes each view's frames to H.264 MP4 (PyAV) and writes
+``transforms.json`` (NeRF-style cameras), ``segmentation.json`` (instance id -> object) and
+``render.json`` (settings, files, timings, provenance). The output directory appears only when
+complete: everything is written to a hidden sibling first and renamed into place. See
+docs/render.md for the layout and every unit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from dataclasses import asdict, replace
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from tpadsl.backends import RenderResult, Renderer
+from tpadsl.errors import TpaError
+from tpadsl.simresult import ObjectKind, SimResult, hash_scene
+
+from . import __version__
+from .plan import (PASSES, RenderError, RenderFailed, RenderSettings, content_sphere,
+                   intrinsics, ring_cameras, scene_looks)
+
+FORMAT_NAME, FORMAT_VERSION = "tpadsl.render", 1
+
+
+def _content_points(sim: SimResult, max_frames: int = 24) -> np.ndarray:
+    """A subsample of every object's points over (up to ``max_frames``) frames [m]."""
+    step = max(1, sim.n_frames // max_frames)
+    pts = []
+    for i in list(range(0, sim.n_frames, step)) + [sim.n_frames - 1]:
+        for s in sim.frame(i).values():
+            p = s.vertices if hasattr(s, "vertices") else s.positions
+            if len(p):
+                pts.append(p[:: max(1, len(p) // 500)])
+    return np.concatenate(pts) if pts else np.zeros((0, 3))
+
+
+def _video_fps(fps: float, frames: Sequence[int]) -> float:
+    steps = set(np.diff(frames).tolist()) if len(frames) > 1 else {1}
+    return fps / steps.pop() if len(steps) == 1 else fps
+
+
+def encode_mp4(pngs: Sequence[Path], path: Path, fps: float, *, crf: int = 18) -> None:
+    """Encode PNG frames to an H.264 (yuv420p) MP4 at ``fps`` [1/s]."""
+    import av
+
+    rate = Fraction(fps).limit_denominator(1001)
+    with av.open(str(path), mode="w") as out:
+        stream = None
+        for i, png in enumerate(pngs):
+            with av.open(str(png)) as src:
+                rgb = next(src.decode(video=0)).to_ndarray(format="rgb24")
+            if stream is None:
+                stream = out.add_stream("libx264", rate=rate)
+                stream.height, stream.width = rgb.shape[:2]
+                stream.pix_fmt = "yuv420p"
+                stream.options = {"crf": str(crf), "preset": "medium"}
+            frame = av.VideoFrame.from_ndarray(rgb, format="rgb24")
+            frame.pts = i
+            for packet in stream.encode(frame):
+                out.mux(packet)
+        if stream is not None:
+            for packet in stream.encode():
+                out.mux(packet)
+
+
+class RendererBlender(Renderer):
+    """Blender (``bpy``) renderer: Cycles with denoising by default, Workbench / EEVEE previews.
+
+    Options: ``engine`` (cycles | workbench | eevee), ``samples`` per pixel, ``denoise``,
+    ``framing`` (fit | grammar), ``fov_x`` [rad], ``frames`` (sim frame indices or a slice
+    of them, default all),
+    ``threads`` (0 = all cores), ``timeout_s`` [s] per scene, ``overwrite``, ``keep_work``
+    (keep the worker's scratch directory, for debugging).
+    """
+
+    name = "blender"
+    version = __version__
+    capabilities = frozenset({"cpu", "cuda", *PASSES})
+    requires = ("bpy", "OpenEXR", "av")
+    install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
+
+    def __init__(self, *, engine: str = "cycles", samples: int = 8, denoise: bool = True,
+                 framing: str = "fit", fov_x: float | None = None,
+                 frames: Sequence[int] | None = None, threads: int = 0,
+                 timeout_s: float = 3600.0, overwrite: bool = False, keep_work: bool = False):
+        base = RenderSettings()
+        self.settings = replace(base, engine=engine, samples=samples, denoise=denoise,
+                                framing=framing, fov_x=base.fov_x if fov_x is None else fov_x,
+                                frames=frames if frames is None or isinstance(frames, slice)
+                                else tuple(int(f) for f in frames),
+                                threads=threads, timeout_s=timeout_s)
+        self.settings.check()
+        self.overwrite, self.keep_work = overwrite, keep_work
+
+    def prepare(self, *, cache_dir: Path, device: str) -> None:
+        self.check_device(device)
+
+    # -- planning --
+    def plan(self, scene: Mapping[str, Any], sim: SimResult, *, views: int,
+             passes: Sequence[str], resolution: tuple[int, int], device: str) -> dict[str, Any]:
+        """The worker's job (JSON-ready): settings, looks, cameras and frames."""
+        s = replace(self.settings, resolution=tuple(resolution), passes=tuple(passes))
+        s.check()
+        if not isinstance(views, int) or views < 1:
+            raise RenderError(f"views must be an integer >= 1, got {views!r}")
+        looks = scene_looks(scene)
+        by_id = {o["id"]: o for o in looks["objects"]}
+        objects, extra = [], len(looks["objects"])
+        for so in sim.objects:
+            if so.id in by_id:
+                objects.append(by_id[so.id])
+            else:   # simulator-made objects (e.g. a collider) get a neutral look and a new id
+                extra += 1
+                objects.append({"id": so.id, "segmentation_id": extra, "pool": None,
+                                "color": [0.5, 0.5, 0.5], "roughness": 0.6, "material": None,
+                                "look": "plastic", "color_label": None})
+        missing = sorted(set(by_id) - {o.id for o in sim.objects})
+        if missing:
+            raise RenderError(f"simulation result {sim.path} lacks scene objects {missing}")
+        if s.frames is None or isinstance(s.frames, slice):
+            frames = list(range(sim.n_frames))[s.frames or slice(None)]
+        else:
+            frames = list(s.frames)
+        if not frames or any(not 0 <= f < sim.n_frames for f in frames) \
+                or any(b <= a for a, b in zip(frames, frames[1:])):
+            raise RenderError(f"frames must be increasing indices in [0, {sim.n_frames}), "
+                              f"got {frames[:10]}")
+        w, h = s.resolution
+        intr = intrinsics(w, h, s.fov_x)
+        cams = ring_cameras(looks["camera"], views, framing=s.framing, fov_x=s.fov_x,
+                            aspect=w / h, domain=looks["domain"],
+                            content=content_sphere(_content_points(sim), looks["domain"]))
+        return {
+            "resolution": [w, h], "samples": s.samples, "engine": s.engine,
+            "denoise": s.denoise, "passes": list(s.passes), "framing": s.framing,
+            "fov_x": s.fov_x, "threads": s.threads, "device": device, "frames": frames,
+            "fps": sim.fps, "video_fps": _video_fps(sim.fps, frames),
+            "light": looks["light"], "texture": looks["texture"],
+            "boundary": looks["boundary"], "domain": looks["domain"],
+            "boundary_segmentation_id": extra + 1, "objects": objects,
+            "scene_camera": looks["camera"], "viewpoint": looks["viewpoint"],
+            "views": [{"c2w": c.tolist(), "intrinsics": intr} for c in cams],
+            "seed": int(scene.get("seed", 0)),
+        }
+
+    # -- rendering --
+    def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
+               device: str, passes: Sequence[str] = PASSES,
+               resolution: tuple[int, int] = (256, 256)) -> RenderResult:
+        """Render ``views`` views of every planned frame into ``out_dir`` (created whole at
+        the end; an existing one is replaced only with ``overwrite=True``). Raises
+        :class:`RenderFailed` when Blender crashes, errs or times out."""
+        self.check_device(device)
+        out_dir = Path(out_dir)
+        if out_dir.exists() and not self.overwrite:
+            raise RenderError(f"{out_dir}: already exists; pass overwrite=True "
+                              f"(--overwrite) to replace it")
+        job = self.plan(scene, sim, views=views, passes=passes, resolution=resolution,
+                        device=device)
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out_dir.parent / f".{out_dir.name}.tmp-{uuid.uuid4().hex[:12]}"
+        work = Path(tempfile.mkdtemp(prefix="tpadsl-blender-"))
+        try:
+            tmp.mkdir()
+            job.update(out_dir=str(tmp), work_dir=str(work), sim_dir=str(sim.path))
+            report = self._run_worker(job, work)
+            files = self._finish(scene, sim, job, report, tmp)
+            self._move_into_place(tmp, out_dir)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        finally:
+            if not self.keep_work:
+                shutil.rmtree(work, ignore_errors=True)
+        return RenderResult(out_dir=out_dir, files=tuple(files), views=views,
+                            n_frames=len(job["frames"]), passes=tuple(job["passes"]))
+
+    def _run_worker(self, job: dict[str, Any], work: Path) -> dict[str, Any]:
+        job_file = work / "job.json"
+        job_file.write_text(json.dumps(job), encoding="utf-8")
+        log = work / "blender.log"
+        cmd = [sys.executable, "-m", "tpadsl_blender.worker", str(job_file)]
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        t0 = time.perf_counter()
+        with open(log, "wb") as fh:
+            try:
+                proc = subprocess.run(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env,
+                                      timeout=self.settings.timeout_s)
+            except subprocess.TimeoutExpired:
+                raise RenderFailed(f"Blender timed out after {self.settings.timeout_s:.0f} s "
+                                   f"rendering {job['sim_dir']}") from None
+        tail = log.read_text(encoding="utf-8", errors="replace")[-3000:]
+        if proc.returncode != 0:
+            raise RenderFailed(f"Blender worker exited with status {proc.returncode} rendering "
+                               f"{job['sim_dir']}; last output:\n{tail}")
+        report_file = work / "worker_report.json"
+        if not report_file.is_file():
+            raise RenderFailed(f"Blender worker wrote no report; last output:\n{tail}")
+        report = json.loads(report_file.read_text(encoding="utf-8"))
+        report["process_wall_s"] = time.perf_counter() - t0
+        return report
+
+    def _finish(self, scene, sim: SimResult, job: dict[str, Any], report: dict[str, Any],
+                out: Path) -> list[Path]:
+        files: list[Path] = []
+        fps = job["video_fps"]
+        for v in range(len(job["views"])):
+            vdir = Path(f"view_{v:02d}")
+            pngs = [vdir / "rgb" / f"{f:06d}.png" for f in job["frames"]]
+            for p in pngs:
+                if not (out / p).is_file():
+                    raise RenderFailed(f"Blender worker did not write {p}")
+            encode_mp4([out / p for p in pngs], out / vdir / "rgb.mp4", fps)
+            files += pngs + [vdir / "rgb.mp4"]
+            if len(job["passes"]) > 1:
+                files += [vdir / "annotations" / f"{f:06d}.npz" for f in job["frames"]]
+        meta = {"transforms.json": _transforms(job, sim),
+                "segmentation.json": _segmentation(job),
+                "render.json": self._manifest(scene, sim, job, report, files)}
+        for name, doc in meta.items():
+            (out / name).write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n",
+                                    encoding="utf-8")
+            files.append(Path(name))
+        return files
+
+    def _manifest(self, scene, sim, job, report, files) -> dict[str, Any]:
+        frames = report["frames"]
+        per = lambda key: float(np.mean([f[key] for f in frames])) if frames else 0.0  # noqa: E731
+        prov = sim.provenance
+        return {
+            "format": FORMAT_NAME, "version": FORMAT_VERSION,
+            "engine": job["engine"], "samples": job["samples"], "denoise": job["denoise"],
+            "cycles_device": report.get("cycles_device"), "device": job["device"],
+            "resolution": job["resolution"], "views": len(job["views"]),
+            "frames": job["frames"], "n_frames": len(job["frames"]), "fps": job["video_fps"],
+            "passes": job["passes"], "framing": job["framing"], "fov_x": job["fov_x"],
+            "light": job["light"], "texture": job["texture"], "boundary": job["boundary"],
+            "files": [str(f) for f in files],
+            "timing": {"setup_wall_s": report["setup_wall_s"],
+                       "setup_cpu_s": report["setup_cpu_s"],
+                       "process_wall_s": report["process_wall_s"],
+                       "frame_wall_s": per("wall_s"), "frame_cpu_s": per("cpu_s"),
+                       "frame_rgb_cpu_s": per("rgb_cpu_s"),
+                       "note": "per (view, frame) means; cpu = core-seconds of the Blender process"},
+            "provenance": {"renderer": {"name": self.name, "version": self.version},
+                           "blender": report.get("blender"),
+                           "scene_sha256": hash_scene(scene),
+                           "simulator": {"name": prov.simulator, "version": prov.simulator_version},
+                           "sim_scene_sha256": prov.scene_sha256},
+        }
+
+    # -- scene directories (the `tpadsl render` command) --
+    def render_path(self, path: str | os.PathLike[str], *, views: int = 4,
+                    resolution: tuple[int, int] = (256, 256), device: str = "cpu",
+                    output: str | os.PathLike[str] | None = None,
+                    passes: Sequence[str] = PASSES, log=None) -> int:
+        """Render every scene under ``path`` and return an exit code (0 ok, 1 some failed).
+
+        ``path`` is a scene file, a directory holding ``scene.json`` (one scene: its result is
+        ``<dir>/sim``), or a directory of ``scene_*.json`` files from ``tpadsl sample`` (scene
+        ``X.json`` uses ``<dir>/X/sim``). A scene without a simulation result gets a kinematic
+        one (ballistic rigid motion, see :mod:`tpadsl_blender.kinematic`), said on ``log``.
+        Renders go to ``<scene dir>/render`` or ``<output>/<scene name>``. A scene that fails
+        is reported and the others still render.
+        """
+        log = log or sys.stderr
+        jobs = scene_jobs(Path(path), None if output is None else Path(output))
+        failed = 0
+        for scene_file, scene_dir, out_dir in jobs:
+            t0 = time.perf_counter()
+            try:
+                scene = _read_scene(scene_file)
+                sim_dir = scene_dir / "sim"
+                if (sim_dir / "result.json").is_file():
+                    sim = SimResult.open(sim_dir)
+                else:
+                    from .kinematic import write_kinematic_result
+                    f = self.settings.frames
+                    n = max(f) + 1 if f and not isinstance(f, slice) else None
+                    sim = write_kinematic_result(scene, scene_dir, n_frames=n)
+                    print(f"{scene_file}: no simulation result; wrote a kinematic one "
+                          f"(ballistic rigid motion, no contacts) to {sim_dir}", file=log)
+                res = self.render(scene, sim, out_dir=out_dir, views=views, device=device,
+                                  passes=passes, resolution=resolution)
+            except TpaError as exc:    # bad input, a failed render: this scene only
+                failed += 1
+                print(f"{scene_file}: {exc}", file=log)
+                continue
+            print(f"{scene_file}: {res.views} views x {res.n_frames} frames -> {out_dir} "
+                  f"({time.perf_counter() - t0:.1f} s)", file=log)
+        if failed:
+            print(f"{failed} of {len(jobs)} scenes failed", file=log)
+        return 1 if failed else 0
+
+    @staticmethod
+    def _move_into_place(tmp: Path, out_dir: Path) -> None:
+        old = None
+        if out_dir.exists():
+            old = out_dir.parent / f".{out_dir.name}.old-{uuid.uuid4().hex[:12]}"
+            os.rename(out_dir, old)
+        os.rename(tmp, out_dir)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _read_scene(path: Path) -> dict[str, Any]:
+    try:
+        scene = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise RenderError(f"{path}: cannot read: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise RenderError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+    if not isinstance(scene, dict) or scene.get("format") != "tpadsl.scene":
+        raise RenderError(f"{path}: not a tpadsl scene file (format 'tpadsl.scene')")
+    return scene
+
+
+def scene_jobs(path: Path, output: Path | None) -> list[tuple[Path, Path, Path]]:
+    """(scene file, scene directory holding ``sim/``, render output) for every scene at
+    ``path`` (see :meth:`RendererBlender.render_path`)."""
+    if path.is_file():
+        files = [(path, path.parent / path.stem)]
+    elif (path / "scene.json").is_file():
+        files = [(path / "scene.json", path)]
+    elif path.is_dir():
+        files = [(f, path / f.stem) for f in sorted(path.glob("scene_*.json"))]
+        if not files:
+            raise RenderError(f"{path}: no scene.json or scene_*.json files here")
+    else:
+        raise RenderError(f"{path}: no such file or directory")
+    return [(f, d, (output / d.name) if output is not None else d / "render")
+            for f, d in files]
+
+
+def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:
+    """NeRF / nerfstudio-style cameras: shared intrinsics, OpenGL camera-to-world matrices
+    in the scene's world frame (y up, metres), one entry per (view, frame) image."""
+    intr = job["views"][0]["intrinsics"]
+    times = sim.times
+    doc = {"camera_model": "OPENCV", **intr, "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0,
+           "convention": "transform_matrix is camera-to-world (OpenGL: camera looks along -z, "
+                         "+y up); world frame y up, metres; pixel (0,0) centre at (0.5, 0.5)",
+           "fps": job["video_fps"], "views": [], "frames": []}
+    for v, view in enumerate(job["views"]):
+        doc["views"].append({"view": v, "transform_matrix": view["c2w"],
+                             "video": f"view_{v:02d}/rgb.mp4"})
+        for k, f in enumerate(job["frames"]):
+            entry = {"file_path": f"view_{v:02d}/rgb/{f:06d}.png", "transform_matrix": view["c2w"],
+                     "view": v, "frame": f, "time": float(times[f]),
+                     "time_normalized": k / max(len(job["frames"]) - 1, 1)}
+            if len(job["passes"]) > 1:
+                entry["annotations_file_path"] = f"view_{v:02d}/annotations/{f:06d}.npz"
+            doc["frames"].append(entry)
+    return doc
+
+
+def _segmentation(job: dict[str, Any]) -> dict[str, Any]:
+    """Instance ids of the segmentation arrays -> scene objects (0 is the background)."""
+    inst = [{"id": 0, "object": None, "kind": "background"}]
+    for o in job["objects"]:
+        inst.append({"id": o["segmentation_id"], "object": o["id"], "kind": "object",
+                     "pool": o.get("pool"), "material": o.get("material"),
+                     "color_label": o.get("color_label")})
+    inst.append({"id": job["boundary_segmentation_id"], "object": None,
+                 "kind": job["boundary"]})
+    return {"background": 0, "instances": sorted(inst, key=lambda i: i["id"])}

@@ -1,0 +1,422 @@
+"""The Blender worker: renders one scene's plan in its own process.
+
+Run as ``python -m tpadsl_blender.worker JOB.json``; :class:`~tpadsl_blender.renderer.RendererBlender`
+starts one per scene (Blender leaks memory across scenes in one process, and a crash then costs
+only that scene). It builds the Blender scene from the plan and the simulation result, renders
+every (view, frame) and writes, per view directory ``view_NN/``:
+
+- ``rgb/NNNNNN.png``: 8-bit sRGB colour;
+- ``annotations/NNNNNN.npz``: ``depth`` float32 (H, W), camera-centre-to-surface distance
+  along the pixel's ray [m], ``inf`` on background; ``segmentation`` uint16 (H, W), instance
+  ids (0 background); ``normal`` float32 (H, W, 3), world-frame unit normals (y up, zero on
+  background); ``flow_forward`` / ``flow_backward`` float32 (H, W, 2), pixel motion (du right,
+  dv down) [px] to the next / previous frame (zero at the first / last frame's missing side).
+
+It finishes by writing ``worker_report.json`` (timings in core-seconds) into the output dir.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tpadsl.simresult import MeshFrame, ObjectKind, SimResult
+
+from .plan import points_to_blender, to_blender, vectors_from_blender
+
+_BG_DEPTH = 1e9   # Blender writes ~1e10 on background
+
+
+# ---- geometry -----------------------------------------------------------------------------
+
+
+def _write_pc2(path: Path, frames: list[np.ndarray]) -> None:
+    """A PC2 point cache (Blender's Mesh Cache modifier reads it): Blender-frame points."""
+    n = len(frames[0])
+    with open(path, "wb") as fh:
+        fh.write(b"POINTCACHE2\0" + struct.pack("<iiffi", 1, n, 0.0, 1.0, len(frames)))
+        for p in frames:
+            fh.write(np.ascontiguousarray(p, dtype="<f4").tobytes())
+
+
+def _mesh(bpy, name: str, verts: np.ndarray, faces: np.ndarray | None):
+    me = bpy.data.meshes.new(name)
+    _fill(me, verts, faces)
+    return me
+
+
+def _fill(me, verts: np.ndarray, faces: np.ndarray | None) -> None:
+    me.clear_geometry()
+    v = points_to_blender(verts)
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.ravel())
+    if faces is not None and len(faces):
+        f = np.asarray(faces, np.int32)
+        me.loops.add(f.size)
+        me.loops.foreach_set("vertex_index", f.ravel())
+        me.polygons.add(len(f))
+        me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
+        me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
+        me.polygons.foreach_set("use_smooth", np.ones(len(f), bool))
+    me.update()
+    me.validate()
+    if faces is not None and len(faces):
+        me.set_sharp_from_angle(angle=0.6)    # smooth curved surfaces, keep a cube's edges
+
+
+def _particle_nodes(bpy, name: str, radius: float, surface: bool, material):
+    """Geometry nodes turning a vertex cloud into spheres (grains) or a fluid surface."""
+    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    ng.interface.new_socket(name="Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    ng.interface.new_socket(name="Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    n, link = ng.nodes, ng.links.new
+    gin, gout = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    pts = n.new("GeometryNodeMeshToPoints")
+    pts.inputs["Radius"].default_value = radius
+    link(gin.outputs[0], pts.inputs["Mesh"])
+    last = pts.outputs["Points"]
+    if surface:
+        vol = n.new("GeometryNodePointsToVolume")
+        vol.inputs["Radius"].default_value = 1.6 * radius
+        vol.inputs["Resolution Mode"].default_value = "Size"
+        vol.inputs["Voxel Size"].default_value = 0.6 * radius
+        tomesh = n.new("GeometryNodeVolumeToMesh")
+        smooth = n.new("GeometryNodeSetShadeSmooth")
+        link(last, vol.inputs["Points"])
+        link(vol.outputs["Volume"], tomesh.inputs["Volume"])
+        link(tomesh.outputs["Mesh"], smooth.inputs["Geometry"])
+        last = smooth.outputs["Geometry"]
+    setmat = n.new("GeometryNodeSetMaterial")
+    setmat.inputs["Material"].default_value = material
+    link(last, setmat.inputs["Geometry"])
+    link(setmat.outputs["Geometry"], gout.inputs[0])
+    return ng
+
+
+class _Animated:
+    """Objects whose vertex count changes over frames: rebuilt on every frame change."""
+
+    def __init__(self, sim: SimResult):
+        self.sim = sim
+        self.items: list[tuple[str, Any, bool]] = []   # (obj id, mesh, has faces)
+        self.last = None
+
+    def update(self, scene, *_args) -> None:
+        f = min(max(int(scene.frame_current), 0), self.sim.n_frames - 1)
+        if f == self.last or not self.items:
+            return
+        state = self.sim.frame(f)
+        for oid, me, faced in self.items:
+            s = state[oid]
+            if isinstance(s, MeshFrame):
+                _fill(me, s.vertices, s.faces)
+            else:
+                _fill(me, s.positions, None)
+        self.last = f
+
+
+def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _Animated:
+    """One Blender object per simulated object, animated by a PC2 cache where its vertex
+    count is constant and by a frame-change handler where it is not."""
+    from .looks import object_material
+
+    scene = bpy.context.scene
+    looks = {o["id"]: o for o in job["objects"]}
+    animated = _Animated(sim)
+    first = sim.frame(0)
+    for k, so in enumerate(sim.objects):
+        look = looks[so.id]
+        st = first[so.id]
+        is_mesh = so.kind is ObjectKind.MESH
+        pts = st.vertices if is_mesh else st.positions
+        me = _mesh(bpy, so.id, pts, st.faces if is_mesh else None)
+        ob = bpy.data.objects.new(so.id, me)
+        scene.collection.objects.link(ob)
+        ob.pass_index = look["segmentation_id"]
+        mat = object_material(look)
+        if is_mesh:
+            me.materials.append(mat)
+        else:
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            spacing = float(np.prod(np.maximum(hi - lo, 1e-3)) / max(len(pts), 1)) ** (1 / 3)
+            radius = float(job.get("particle_radius") or 0.55 * spacing)
+            surface = look["look"] in ("water", "mud")
+            mod = ob.modifiers.new("particles", "NODES")
+            mod.node_group = _particle_nodes(bpy, f"gn_{so.id}", radius, surface, mat)
+        if so.static:
+            continue
+        count = so.n_vertices if is_mesh else so.n_particles
+        constant = count is not None and (not is_mesh or so.topology.value == "constant")
+        if constant:
+            frames = []
+            for i in range(sim.n_frames):
+                s = sim.frame(i)[so.id]
+                frames.append(points_to_blender(s.vertices if is_mesh else s.positions))
+            cache = workdir / f"o{k}.pc2"
+            _write_pc2(cache, frames)
+            mc = ob.modifiers.new("sim", "MESH_CACHE")
+            mc.cache_format = "PC2"
+            mc.filepath = str(cache)
+            mc.frame_start = 0.0
+            mc.play_mode = "SCENE"
+            mc.forward_axis, mc.up_axis = "POS_Y", "POS_Z"
+            if not is_mesh:      # the cache must deform the points before they become grains
+                bpy.context.view_layer.objects.active = ob
+                ob.modifiers.move(len(ob.modifiers) - 1, 0)
+        else:
+            animated.items.append((so.id, me, is_mesh))
+    return animated
+
+
+def build_boundary(bpy, job: dict[str, Any]) -> None:
+    """Floor (a large plane) or box (floor and four walls of the domain, near walls
+    transparent from outside), with the background preset texture."""
+    from .looks import background_material
+
+    box = job["boundary"] == "box"
+    lo, hi = np.asarray(job["domain"]["min"]), np.asarray(job["domain"]["max"])
+    sid = job["boundary_segmentation_id"]
+    if box:
+        x0, _, z0 = lo
+        x1, y1, z1 = hi
+        corners = np.array([[x0, 0, z0], [x1, 0, z0], [x1, 0, z1], [x0, 0, z1],
+                            [x0, y1, z0], [x1, y1, z0], [x1, y1, z1], [x0, y1, z1]])
+        # floor and walls, normals facing into the box
+        quads = [(0, 3, 2, 1), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+    else:
+        r = 50.0
+        corners = np.array([[-r, 0, -r], [r, 0, -r], [r, 0, r], [-r, 0, r]])
+        quads = [(0, 3, 2, 1)]
+    me = bpy.data.meshes.new("boundary")
+    me.from_pydata(points_to_blender(corners).tolist(), [], quads)
+    me.update()
+    me.materials.append(background_material(job["texture"], cull_backfaces=box))
+    ob = bpy.data.objects.new("boundary", me)
+    ob.pass_index = sid
+    bpy.context.scene.collection.objects.link(ob)
+
+
+def build_cameras(bpy, job: dict[str, Any]) -> list[Any]:
+    from mathutils import Matrix
+
+    cams = []
+    for v, view in enumerate(job["views"]):
+        cam = bpy.data.cameras.new(f"view_{v:02d}")
+        cam.sensor_fit = "HORIZONTAL"
+        cam.sensor_width = 36.0
+        cam.lens = 18.0 / np.tan(job["fov_x"] / 2)
+        cam.clip_start, cam.clip_end = 0.01, 500.0
+        ob = bpy.data.objects.new(f"view_{v:02d}", cam)
+        ob.matrix_world = Matrix(to_blender(np.asarray(view["c2w"])).tolist())
+        bpy.context.scene.collection.objects.link(ob)
+        cams.append(ob)
+    return cams
+
+
+# ---- settings -----------------------------------------------------------------------------
+
+
+def _use_gpu(bpy, device: str) -> bool:
+    if not device.startswith("cuda"):
+        return False
+    try:
+        prefs = bpy.context.preferences.addons["cycles"].preferences
+        for kind in ("OPTIX", "CUDA"):
+            try:
+                prefs.compute_device_type = kind
+            except TypeError:
+                continue
+            prefs.get_devices()
+            gpus = [d for d in prefs.devices if d.type == kind]
+            if gpus:
+                index = int(device.partition(":")[2] or -1)
+                for i, d in enumerate(gpus):
+                    d.use = index < 0 or i == index
+                return True
+    except Exception:  # noqa: BLE001 - no usable GPU: fall back to the CPU
+        return False
+    return False
+
+
+def configure(bpy, job: dict[str, Any]) -> dict[str, Any]:
+    scene = bpy.context.scene
+    w, h = job["resolution"]
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
+    r.film_transparent = False
+    r.use_motion_blur = False
+    if job["threads"]:
+        r.threads_mode, r.threads = "FIXED", job["threads"]
+    scene.frame_start, scene.frame_end = 0, max(job["frames"])
+    scene.view_settings.view_transform = "AgX"
+    c = scene.cycles
+    c.device = "GPU" if _use_gpu(bpy, job["device"]) else "CPU"
+    c.samples = job["samples"]
+    c.use_adaptive_sampling = True
+    c.adaptive_threshold = 0.05
+    c.adaptive_min_samples = 2
+    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 4, 1, 2
+    c.transmission_bounces, c.transparent_max_bounces, c.volume_bounces = 6, 6, 0
+    c.caustics_reflective = c.caustics_refractive = False
+    c.use_denoising = job["denoise"]
+    c.denoiser = "OPENIMAGEDENOISE"
+    c.denoising_input_passes = "RGB_ALBEDO_NORMAL"
+    c.denoising_prefilter = "FAST"
+    c.seed = job.get("seed", 0)
+    r.use_persistent_data = True
+    vl = scene.view_layers[0]
+    data = [p for p in job["passes"] if p != "rgb"]
+    vl.use_pass_z = "depth" in data
+    vl.use_pass_normal = "normal" in data
+    vl.use_pass_vector = "flow" in data
+    vl.use_pass_object_index = "segmentation" in data
+    scene.display.shading.light = "STUDIO"
+    scene.display.shading.color_type = "MATERIAL"
+    return {"cycles_device": c.device, "data_passes": data}
+
+
+def _set_engine(bpy, engine: str, job: dict[str, Any], *, data_only: bool = False) -> None:
+    scene = bpy.context.scene
+    if engine == "cycles":
+        scene.render.engine = "CYCLES"
+        scene.cycles.samples = 1 if data_only else job["samples"]
+        scene.cycles.use_denoising = False if data_only else job["denoise"]
+    elif engine == "workbench":
+        scene.render.engine = "BLENDER_WORKBENCH"
+    else:
+        try:
+            scene.render.engine = "BLENDER_EEVEE"
+        except TypeError:
+            scene.render.engine = "BLENDER_EEVEE_NEXT"
+        if hasattr(scene, "eevee"):
+            scene.eevee.taa_render_samples = job["samples"]
+
+
+# ---- passes -------------------------------------------------------------------------------
+
+
+def read_exr(path: Path) -> dict[str, np.ndarray]:
+    """Passes of a Blender multilayer EXR by name (``Depth``, ``Normal``, ``Vector``,
+    ``Object Index``): arrays (H, W) or (H, W, C), top row first."""
+    import OpenEXR
+
+    out: dict[str, np.ndarray] = {}
+    with OpenEXR.File(str(path), separate_channels=True) as f:
+        for part in f.parts:
+            for name, ch in part.channels.items():
+                layer, _, rest = name.partition(".")
+                pas, _, comp = rest.rpartition(".")
+                out.setdefault(pas or layer, {})[comp] = np.asarray(ch.pixels, np.float32)
+    merged = {}
+    for pas, comps in out.items():
+        keys = sorted(comps, key=lambda c: "XYZWRGBA".find(c) if len(c) == 1 else 99)
+        merged[pas] = comps[keys[0]] if len(keys) == 1 else np.stack([comps[k] for k in keys], -1)
+    return merged
+
+
+def annotations(passes: dict[str, np.ndarray], intr: dict[str, float], data: list[str]) -> dict:
+    """Ground-truth arrays from Cycles' passes (see the module docstring for units)."""
+    out = {}
+    if "depth" in data:
+        z = passes["Depth"]
+        h, w = z.shape
+        u = (np.arange(w) + 0.5 - intr["cx"]) / intr["fl_x"]
+        v = (np.arange(h) + 0.5 - intr["cy"]) / intr["fl_y"]
+        ray = np.sqrt(1 + u[None, :] ** 2 + v[:, None] ** 2)
+        d = (z * ray).astype(np.float32)
+        d[z >= _BG_DEPTH] = np.inf
+        out["depth"] = d
+    if "segmentation" in data:
+        out["segmentation"] = np.rint(passes["Object Index"]).astype(np.uint16)
+    if "normal" in data:
+        n = vectors_from_blender(passes["Normal"][..., :3])
+        norm = np.linalg.norm(n, axis=-1, keepdims=True)
+        out["normal"] = np.where(norm > 1e-6, n / np.maximum(norm, 1e-6), 0).astype(np.float32)
+    if "flow" in data:
+        vec = passes["Vector"]
+        # Cycles' vector pass: XY = motion to the previous frame with u flipped and v up,
+        # ZW = motion to the next frame likewise (checked against projected rigid motion)
+        out["flow_forward"] = np.stack([-vec[..., 2], vec[..., 3]], -1).astype(np.float32)
+        out["flow_backward"] = np.stack([vec[..., 0], -vec[..., 1]], -1).astype(np.float32)
+    return out
+
+
+def _cpu_s() -> float:
+    return time.process_time()
+
+
+def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Path) -> list[dict]:
+    scene = bpy.context.scene
+    settings = scene.render.image_settings
+    data = [p for p in job["passes"] if p != "rgb"]
+    engine = job["engine"]
+    timings = []
+    for v, cam in enumerate(cams):
+        scene.camera = cam
+        vdir = out / f"view_{v:02d}"
+        (vdir / "rgb").mkdir(parents=True, exist_ok=True)
+        if data:
+            (vdir / "annotations").mkdir(parents=True, exist_ok=True)
+        for f in job["frames"]:
+            t0, c0 = time.perf_counter(), _cpu_s()
+            scene.frame_set(f)
+            _set_engine(bpy, engine, job)
+            bpy.ops.render.render()
+            img = bpy.data.images["Render Result"]
+            settings.media_type = "IMAGE"
+            settings.file_format, settings.color_mode, settings.color_depth = "PNG", "RGB", "8"
+            img.save_render(str(vdir / "rgb" / f"{f:06d}.png"), scene=scene)
+            t1, c1 = time.perf_counter(), _cpu_s()
+            if data:
+                if engine != "cycles":
+                    _set_engine(bpy, "cycles", job, data_only=True)
+                    bpy.ops.render.render()
+                    img = bpy.data.images["Render Result"]
+                settings.media_type = "MULTI_LAYER_IMAGE"
+                settings.color_depth = "32"
+                exr = workdir / "passes.exr"
+                img.save_render(str(exr), scene=scene)
+                ann = annotations(read_exr(exr), job["views"][v]["intrinsics"], data)
+                np.savez_compressed(vdir / "annotations" / f"{f:06d}.npz", **ann)
+            timings.append({"view": v, "frame": f, "rgb_wall_s": t1 - t0, "rgb_cpu_s": c1 - c0,
+                            "wall_s": time.perf_counter() - t0, "cpu_s": _cpu_s() - c0})
+    return timings
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    job = json.loads(Path(argv[0]).read_text(encoding="utf-8"))
+    out = Path(job["out_dir"])
+    workdir = Path(job["work_dir"])
+    t0, c0 = time.perf_counter(), _cpu_s()
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    from .looks import lighting
+
+    sim = SimResult.open(job["sim_dir"])
+    info = configure(bpy, job)
+    lighting(bpy.context.scene, job["light"])
+    build_boundary(bpy, job)
+    animated = build_objects(bpy, job, sim, workdir)
+    if animated.items:
+        bpy.app.handlers.frame_change_pre.append(animated.update)
+    cams = build_cameras(bpy, job)
+    setup_s, setup_cpu = time.perf_counter() - t0, _cpu_s() - c0
+    timings = render_all(bpy, job, cams, out, workdir)
+    report = {"setup_wall_s": setup_s, "setup_cpu_s": setup_cpu, "frames": timings,
+              "blender": bpy.app.version_string, **info}
+    (workdir / "worker_report.json").write_text(json.dumps(report, indent=1), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    sys.exit(main())

@@ -1,0 +1,531 @@
+"""Warp kernels of the explicit MLS-MPM solver (quadratic B-splines, APIC transfer).
+
+Importing this module imports warp; the solver imports it lazily. Every kernel runs on
+``cpu`` and ``cuda:N`` unchanged; the caller picks the device with ``wp.launch(device=...)``.
+Units: positions [m], velocities [m/s], masses [kg], volumes [m^3], stresses [Pa], time [s].
+Grid arrays are node-centred, node (i, j, k) at ``origin + (i, j, k) * dx``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import warp as wp
+
+# material kinds, mirrored from materials.MaterialKind
+M_FLUID = wp.constant(0)
+M_ELASTIC = wp.constant(1)
+M_RIGID = wp.constant(2)
+M_SNOW = wp.constant(3)
+M_SAND = wp.constant(4)
+M_MUD = wp.constant(5)
+M_FRACTURE = wp.constant(6)
+
+# boundary conditions
+BC_STICKY = wp.constant(0)
+BC_SLIP = wp.constant(1)
+BC_SEPARATE = wp.constant(2)
+
+# analytic collider / shape SDF kinds
+SDF_BOX = wp.constant(0)
+SDF_ELLIPSOID = wp.constant(1)
+SDF_CYLINDER = wp.constant(2)
+SDF_CAPSULE = wp.constant(3)
+SDF_CONE = wp.constant(4)
+SDF_TORUS = wp.constant(5)
+
+
+@wp.struct
+class MaterialParams:
+    """One material: kind, Lame mu/lam [Pa], bulk K [Pa], viscosity [Pa s], yield [Pa],
+    Drucker-Prager alpha, snow theta_c/theta_s/hardening, crack strain, Tait gamma."""
+
+    kind: int
+    mu: float
+    lam: float
+    bulk: float
+    visc: float
+    yield_stress: float
+    alpha: float
+    theta_c: float
+    theta_s: float
+    hardening: float
+    crack: float
+    gamma: float
+
+
+# ---- helpers -----------------------------------------------------------------------------
+
+
+@wp.func
+def mpm_weights(fx: wp.vec3):
+    """Quadratic B-spline weights, rows = node offsets 0, 1, 2; columns = axes."""
+    w0 = wp.vec3(0.5 * (1.5 - fx[0]) * (1.5 - fx[0]), 0.5 * (1.5 - fx[1]) * (1.5 - fx[1]),
+                 0.5 * (1.5 - fx[2]) * (1.5 - fx[2]))
+    w1 = wp.vec3(0.75 - (fx[0] - 1.0) * (fx[0] - 1.0), 0.75 - (fx[1] - 1.0) * (fx[1] - 1.0),
+                 0.75 - (fx[2] - 1.0) * (fx[2] - 1.0))
+    w2 = wp.vec3(0.5 * (fx[0] - 0.5) * (fx[0] - 0.5), 0.5 * (fx[1] - 0.5) * (fx[1] - 0.5),
+                 0.5 * (fx[2] - 0.5) * (fx[2] - 0.5))
+    return wp.matrix_from_rows(w0, w1, w2)
+
+
+@wp.func
+def mpm_log_sigma(s: wp.vec3):
+    return wp.vec3(wp.log(wp.max(s[0], 1.0e-4)), wp.log(wp.max(s[1], 1.0e-4)),
+                   wp.log(wp.max(s[2], 1.0e-4)))
+
+
+@wp.func
+def mpm_exp_vec(e: wp.vec3):
+    return wp.vec3(wp.exp(e[0]), wp.exp(e[1]), wp.exp(e[2]))
+
+
+@wp.func
+def mpm_corotated_tau(F: wp.mat33, mu: float, lam: float):
+    """Kirchhoff stress tau = P F^T of fixed-corotated elasticity [Pa m^3/m^3]."""
+    U = wp.mat33()
+    s = wp.vec3()
+    V = wp.mat33()
+    wp.svd3(F, U, s, V)
+    R = U * wp.transpose(V)
+    J = s[0] * s[1] * s[2]
+    return 2.0 * mu * (F - R) * wp.transpose(F) + wp.identity(n=3, dtype=float) * (lam * J * (J - 1.0))
+
+
+@wp.func
+def mpm_hencky_tau(F: wp.mat33, mu: float, lam: float):
+    """Kirchhoff stress of St.Venant-Kirchhoff on Hencky strain: U (2 mu eps + lam tr eps) U^T."""
+    U = wp.mat33()
+    s = wp.vec3()
+    V = wp.mat33()
+    wp.svd3(F, U, s, V)
+    e = mpm_log_sigma(s)
+    tr = e[0] + e[1] + e[2]
+    t = 2.0 * mu * e + wp.vec3(lam * tr)
+    return U * wp.diag(t) * wp.transpose(U)
+
+
+@wp.func
+def mpm_kirchhoff(F: wp.mat33, Jp: float, C: wp.mat33, m: MaterialParams):
+    """Kirchhoff stress tau [Pa] of a particle (J sigma)."""
+    I = wp.identity(n=3, dtype=float)
+    tau = wp.mat33()
+    if m.kind == M_FLUID:
+        J = Jp
+        p = m.bulk / m.gamma * (wp.pow(J, -m.gamma) - 1.0)
+        tau = J * (-p * I + m.visc * (C + wp.transpose(C)))
+    elif m.kind == M_ELASTIC or m.kind == M_RIGID:
+        tau = mpm_corotated_tau(F, m.mu, m.lam)
+    elif m.kind == M_SNOW:
+        h = wp.exp(m.hardening * (1.0 - Jp))
+        tau = mpm_corotated_tau(F, m.mu * h, m.lam * h)
+    elif m.kind == M_SAND:
+        tau = mpm_hencky_tau(F, m.mu, m.lam)
+    elif m.kind == M_MUD:
+        tau = mpm_hencky_tau(F, m.mu, m.lam)
+    elif m.kind == M_FRACTURE:
+        U = wp.mat33()
+        s = wp.vec3()
+        V = wp.mat33()
+        wp.svd3(F, U, s, V)
+        R = U * wp.transpose(V)
+        J = s[0] * s[1] * s[2]
+        intact = 1.0 - Jp
+        vol = m.lam * J * (J - 1.0)
+        if J > 1.0:
+            vol = vol * intact
+        tau = intact * 2.0 * m.mu * (F - R) * wp.transpose(F) + I * vol
+    return tau
+
+
+# ---- grid --------------------------------------------------------------------------------
+
+
+@wp.kernel
+def mpm_grid_zero(grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3),
+                  lo: wp.vec3i):
+    i, j, k = wp.tid()
+    grid_m[lo[0] + i, lo[1] + j, lo[2] + k] = 0.0
+    grid_mv[lo[0] + i, lo[1] + j, lo[2] + k] = wp.vec3(0.0)
+
+
+@wp.kernel
+def mpm_p2g(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+            C: wp.array(dtype=wp.mat33), F: wp.array(dtype=wp.mat33),
+            Jp: wp.array(dtype=float), mat: wp.array(dtype=int),
+            mass: wp.array(dtype=float), vol: wp.array(dtype=float),
+            materials: wp.array(dtype=MaterialParams),
+            origin: wp.vec3, dx: float, dt: float,
+            grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3)):
+    """Particle to grid: APIC momentum plus MLS stress impulse (Hu et al. 2018)."""
+    p = wp.tid()
+    inv_dx = 1.0 / dx
+    xg = (x[p] - origin) * inv_dx
+    base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
+                    int(wp.floor(xg[2] - 0.5)))
+    fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
+    w = mpm_weights(fx)
+    mp = mass[p]
+    tau = mpm_kirchhoff(F[p], Jp[p], C[p], materials[mat[p]])
+    affine = (-dt * vol[p] * 4.0 * inv_dx * inv_dx) * tau + mp * C[p]
+    mv = mp * v[p]
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                dpos = (wp.vec3(float(i), float(j), float(k)) - fx) * dx
+                weight = w[i, 0] * w[j, 1] * w[k, 2]
+                wp.atomic_add(grid_mv, base[0] + i, base[1] + j, base[2] + k,
+                              weight * (mv + affine * dpos))
+                wp.atomic_add(grid_m, base[0] + i, base[1] + j, base[2] + k, weight * mp)
+
+
+@wp.func
+def mpm_sdf(kind: int, q: wp.vec3, half: wp.vec3):
+    """Signed distance [m] of point q (in the shape's frame) to an analytic shape with half
+    extents ``half``; y is the axis of cylinders, capsules, cones and the torus's normal."""
+    d = float(0.0)
+    if kind == SDF_BOX:
+        a = wp.vec3(wp.abs(q[0]), wp.abs(q[1]), wp.abs(q[2])) - half
+        outside = wp.length(wp.vec3(wp.max(a[0], 0.0), wp.max(a[1], 0.0), wp.max(a[2], 0.0)))
+        d = outside + wp.min(wp.max(a[0], wp.max(a[1], a[2])), 0.0)
+    elif kind == SDF_ELLIPSOID:
+        r = wp.min(half[0], wp.min(half[1], half[2]))
+        s = wp.vec3(q[0] / half[0], q[1] / half[1], q[2] / half[2])
+        d = (wp.length(s) - 1.0) * r
+    elif kind == SDF_CYLINDER:
+        r = wp.min(half[0], half[2])
+        radial = wp.sqrt((q[0] / half[0]) * (q[0] / half[0]) + (q[2] / half[2]) * (q[2] / half[2])) * r - r
+        axial = wp.abs(q[1]) - half[1]
+        d = wp.length(wp.vec2(wp.max(radial, 0.0), wp.max(axial, 0.0))) + wp.min(wp.max(radial, axial), 0.0)
+    elif kind == SDF_CAPSULE:
+        r = wp.min(half[0], half[2])
+        h = wp.max(half[1] - r, 0.0)
+        y = wp.clamp(q[1], -h, h)
+        d = wp.length(q - wp.vec3(0.0, y, 0.0)) - r
+    elif kind == SDF_CONE:
+        # apex up at +half.y, base disc of radius r at -half.y
+        r = wp.min(half[0], half[2])
+        hh = 2.0 * half[1]
+        rad = wp.sqrt(q[0] * q[0] + q[2] * q[2])
+        t = wp.clamp((half[1] - q[1]) / hh, 0.0, 1.0)
+        slant = (rad - r * t) * hh / wp.sqrt(hh * hh + r * r)
+        d = wp.max(slant, wp.abs(q[1]) - half[1])
+    elif kind == SDF_TORUS:
+        # ring in the xz plane: tube radius from the height, ring radius fills the extents
+        tube = wp.min(half[1], 0.5 * wp.min(half[0], half[2]))
+        ring = wp.min(half[0], half[2]) - tube
+        rad = wp.sqrt(q[0] * q[0] + q[2] * q[2])
+        d = wp.length(wp.vec2(rad - ring, q[1])) - tube
+    return d
+
+
+@wp.func
+def mpm_apply_bc(v: wp.vec3, n: wp.vec3, bc: int, mu: float):
+    """Boundary condition at a wall of outward-into-domain normal n: sticky (v = 0), slip
+    (no normal velocity) or separate (no velocity into the wall), Coulomb friction mu."""
+    vn = wp.dot(v, n)
+    out = v
+    if bc == BC_STICKY:
+        out = wp.vec3(0.0)
+    elif bc == BC_SLIP or vn < 0.0:
+        vt = v - vn * n
+        lt = wp.length(vt)
+        if lt > 1.0e-12 and vn < 0.0:
+            out = vt * wp.max(0.0, 1.0 - mu * (-vn) / lt)
+        else:
+            out = vt
+    return out
+
+
+@wp.kernel
+def mpm_grid_update(grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3),
+                    grid_v: wp.array3d(dtype=wp.vec3), lo: wp.vec3i,
+                    origin: wp.vec3, dx: float, dt: float, accel: wp.vec3,
+                    wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
+                    wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
+                    col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
+                    col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
+                    col_mu: wp.array(dtype=float), n_col: int):
+    """Momentum to velocity, external acceleration [m/s^2], walls and SDF colliders."""
+    ii, jj, kk = wp.tid()
+    i = lo[0] + ii
+    j = lo[1] + jj
+    k = lo[2] + kk
+    m = grid_m[i, j, k]
+    v = wp.vec3(0.0)
+    if m > 0.0:
+        v = grid_mv[i, j, k] / m + dt * accel
+        xn = origin + wp.vec3(float(i), float(j), float(k)) * dx
+        for a in range(3):
+            if walls[2 * a] != 0 and xn[a] <= wall_lo[a]:
+                n = wp.vec3(0.0)
+                n[a] = 1.0
+                v = mpm_apply_bc(v, n, wall_bc[2 * a], wall_mu[2 * a])
+            if walls[2 * a + 1] != 0 and xn[a] >= wall_hi[a]:
+                n = wp.vec3(0.0)
+                n[a] = -1.0
+                v = mpm_apply_bc(v, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
+        for c in range(n_col):
+            q = xn - col_center[c]
+            d = mpm_sdf(col_kind[c], q, col_half[c])
+            if d <= 0.0:
+                e = 0.25 * dx
+                g = wp.vec3(
+                    mpm_sdf(col_kind[c], q + wp.vec3(e, 0.0, 0.0), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(e, 0.0, 0.0), col_half[c]),
+                    mpm_sdf(col_kind[c], q + wp.vec3(0.0, e, 0.0), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(0.0, e, 0.0), col_half[c]),
+                    mpm_sdf(col_kind[c], q + wp.vec3(0.0, 0.0, e), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(0.0, 0.0, e), col_half[c]))
+                lg = wp.length(g)
+                if lg > 1.0e-12:
+                    v = mpm_apply_bc(v, g / lg, col_bc[c], col_mu[c])
+                else:
+                    v = wp.vec3(0.0)
+    grid_v[i, j, k] = v
+
+
+# ---- grid to particles and plasticity ------------------------------------------------------
+
+
+@wp.func
+def mpm_project(Fn: wp.mat33, Jp_old: float, C: wp.mat33, dt: float, m: MaterialParams,
+                jp_out: wp.array(dtype=float), p: int):
+    """Plasticity / damage return mapping; returns the new (elastic) F, writes jp_out[p]."""
+    Fr = Fn
+    jp = Jp_old
+    if m.kind == M_FLUID:
+        jp = Jp_old * (1.0 + dt * (C[0, 0] + C[1, 1] + C[2, 2]))
+        Fr = wp.identity(n=3, dtype=float)
+    elif m.kind != M_ELASTIC and m.kind != M_RIGID:
+        U = wp.mat33()
+        s = wp.vec3()
+        V = wp.mat33()
+        wp.svd3(Fn, U, s, V)
+        if m.kind == M_SNOW:
+            sc = wp.vec3(wp.clamp(s[0], 1.0 - m.theta_c, 1.0 + m.theta_s),
+                         wp.clamp(s[1], 1.0 - m.theta_c, 1.0 + m.theta_s),
+                         wp.clamp(s[2], 1.0 - m.theta_c, 1.0 + m.theta_s))
+            jp = wp.clamp(Jp_old * (s[0] * s[1] * s[2]) / (sc[0] * sc[1] * sc[2]), 0.6, 20.0)
+            Fr = U * wp.diag(sc) * wp.transpose(V)
+        elif m.kind == M_SAND:
+            e = mpm_log_sigma(s)
+            tr = e[0] + e[1] + e[2]
+            eh = e - wp.vec3(tr / 3.0)
+            neh = wp.length(eh)
+            if tr >= 0.0:
+                Fr = U * wp.transpose(V)       # expansion: stress-free, cohesionless
+            elif neh > 1.0e-12:
+                dg = neh + (3.0 * m.lam + 2.0 * m.mu) / (2.0 * m.mu) * tr * m.alpha
+                if dg > 0.0:
+                    e = e - (dg / neh) * eh
+                    Fr = U * wp.diag(mpm_exp_vec(e)) * wp.transpose(V)
+        elif m.kind == M_MUD:
+            e = mpm_log_sigma(s)
+            tr = e[0] + e[1] + e[2]
+            eh = e - wp.vec3(tr / 3.0)
+            neh = wp.length(eh)
+            s_trial = 2.0 * m.mu * neh
+            k = wp.sqrt(2.0 / 3.0) * m.yield_stress
+            if s_trial > k:
+                relax = 1.0 + 2.0 * m.mu * dt / wp.max(m.visc, 1.0e-9)
+                s_new = k + (s_trial - k) / relax
+                e = eh * (s_new / s_trial) + wp.vec3(tr / 3.0)
+                Fr = U * wp.diag(mpm_exp_vec(e)) * wp.transpose(V)
+        elif m.kind == M_FRACTURE:
+            smax = wp.max(s[0], wp.max(s[1], s[2]))
+            dmg = wp.clamp((smax - 1.0 - m.crack) / m.crack, 0.0, 1.0)
+            jp = wp.max(Jp_old, dmg)
+            if jp >= 1.0:
+                # fully broken: no stored tension, still resists compression
+                Fr = U * wp.diag(wp.vec3(wp.min(s[0], 1.0), wp.min(s[1], 1.0),
+                                         wp.min(s[2], 1.0))) * wp.transpose(V)
+    jp_out[p] = jp
+    return Fr
+
+
+@wp.kernel
+def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+            C: wp.array(dtype=wp.mat33), F: wp.array(dtype=wp.mat33),
+            Jp: wp.array(dtype=float), mat: wp.array(dtype=int), body: wp.array(dtype=int),
+            materials: wp.array(dtype=MaterialParams),
+            grid_v: wp.array3d(dtype=wp.vec3), origin: wp.vec3, dx: float, dt: float,
+            safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int)):
+    """Grid to particle: APIC velocity and affine matrix, advection, F update, plasticity.
+    Particles of projected rigid bodies (body >= 0) are advected by mpm_rigid_apply."""
+    p = wp.tid()
+    inv_dx = 1.0 / dx
+    xg = (x[p] - origin) * inv_dx
+    base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
+                    int(wp.floor(xg[2] - 0.5)))
+    fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
+    w = mpm_weights(fx)
+    nv = wp.vec3(0.0)
+    nC = wp.mat33(0.0)
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                dpos = wp.vec3(float(i), float(j), float(k)) - fx
+                weight = w[i, 0] * w[j, 1] * w[k, 2]
+                gv = grid_v[base[0] + i, base[1] + j, base[2] + k]
+                nv += weight * gv
+                nC += (4.0 * inv_dx * weight) * wp.outer(gv, dpos)
+    v[p] = nv
+    C[p] = nC
+    m = materials[mat[p]]
+    if body[p] < 0:
+        xn = x[p] + dt * nv
+        for a in range(3):
+            if xn[a] < safe_lo[a] or xn[a] > safe_hi[a]:
+                wp.atomic_add(escaped, 0, 1)
+                xn[a] = wp.clamp(xn[a], safe_lo[a], safe_hi[a])
+        x[p] = xn
+        Fn = (wp.identity(n=3, dtype=float) + dt * nC) * F[p]
+        F[p] = mpm_project(Fn, Jp[p], nC, dt, m, Jp, p)
+
+
+# ---- near-rigid bodies ------------------------------------------------------------------------
+
+
+@wp.kernel
+def mpm_rigid_sum(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                  mass: wp.array(dtype=float), body: wp.array(dtype=int),
+                  rb_m: wp.array(dtype=float), rb_mx: wp.array(dtype=wp.vec3),
+                  rb_mv: wp.array(dtype=wp.vec3)):
+    p = wp.tid()
+    b = body[p]
+    if b >= 0:
+        wp.atomic_add(rb_m, b, mass[p])
+        wp.atomic_add(rb_mx, b, mass[p] * x[p])
+        wp.atomic_add(rb_mv, b, mass[p] * v[p])
+
+
+@wp.kernel
+def mpm_rigid_moments(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                      mass: wp.array(dtype=float), body: wp.array(dtype=int),
+                      rb_m: wp.array(dtype=float), rb_mx: wp.array(dtype=wp.vec3),
+                      rb_L: wp.array(dtype=wp.vec3), rb_I: wp.array(dtype=wp.mat33)):
+    p = wp.tid()
+    b = body[p]
+    if b >= 0:
+        c = rb_mx[b] / rb_m[b]
+        r = x[p] - c
+        wp.atomic_add(rb_L, b, mass[p] * wp.cross(r, v[p]))
+        wp.atomic_add(rb_I, b, mass[p] * (wp.dot(r, r) * wp.identity(n=3, dtype=float) - wp.outer(r, r)))
+
+
+@wp.kernel
+def mpm_rigid_apply(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                    C: wp.array(dtype=wp.mat33), body: wp.array(dtype=int),
+                    rb_m: wp.array(dtype=float), rb_mx: wp.array(dtype=wp.vec3),
+                    rb_mv: wp.array(dtype=wp.vec3), rb_L: wp.array(dtype=wp.vec3),
+                    rb_I: wp.array(dtype=wp.mat33), rb_R: wp.array(dtype=wp.mat33), dt: float,
+                    safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int)):
+    """Replace a rigid body's particle velocities by the rigid motion with the same linear
+    and angular momentum, then advect; the body's rotation is integrated in rb_R."""
+    p = wp.tid()
+    b = body[p]
+    if b >= 0:
+        c = rb_mx[b] / rb_m[b]
+        V = rb_mv[b] / rb_m[b]
+        Ib = rb_I[b]
+        omega = wp.vec3(0.0)
+        if wp.determinant(Ib) > 1.0e-30:
+            omega = wp.inverse(Ib) * rb_L[b]
+        r = x[p] - c
+        vp = V + wp.cross(omega, r)
+        W = wp.skew(omega)
+        v[p] = vp
+        C[p] = W
+        # rotate the offset exactly (Rodrigues) so the body does not grow
+        ang = wp.length(omega) * dt
+        rn = r
+        if ang > 1.0e-12:
+            q = wp.quat_from_axis_angle(omega / wp.length(omega), ang)
+            rn = wp.quat_rotate(q, r)
+        xn = c + V * dt + rn
+        for a in range(3):
+            if xn[a] < safe_lo[a] or xn[a] > safe_hi[a]:
+                wp.atomic_add(escaped, 0, 1)
+                xn[a] = wp.clamp(xn[a], safe_lo[a], safe_hi[a])
+        x[p] = xn
+
+
+@wp.kernel
+def mpm_rigid_rotate(rb_L: wp.array(dtype=wp.vec3), rb_I: wp.array(dtype=wp.mat33),
+                     rb_R: wp.array(dtype=wp.mat33), dt: float):
+    b = wp.tid()
+    Ib = rb_I[b]
+    if wp.determinant(Ib) > 1.0e-30:
+        omega = wp.inverse(Ib) * rb_L[b]
+        ang = wp.length(omega) * dt
+        if ang > 1.0e-12:
+            q = wp.quat_from_axis_angle(omega / wp.length(omega), ang)
+            rb_R[b] = wp.quat_to_matrix(q) * rb_R[b]
+
+
+# ---- sorting, diagnostics, surfaces ------------------------------------------------------------
+
+
+@wp.kernel
+def mpm_cell_keys(x: wp.array(dtype=wp.vec3), origin: wp.vec3, dx: float, ny: int, nz: int,
+                  keys: wp.array(dtype=int), values: wp.array(dtype=int)):
+    p = wp.tid()
+    xg = (x[p] - origin) / dx
+    i = int(xg[0])
+    j = int(xg[1])
+    k = int(xg[2])
+    keys[p] = (i * ny + j) * nz + k
+    values[p] = p
+
+
+@wp.kernel
+def mpm_particle_cauchy(F: wp.array(dtype=wp.mat33), Jp: wp.array(dtype=float),
+                        C: wp.array(dtype=wp.mat33), mat: wp.array(dtype=int),
+                        materials: wp.array(dtype=MaterialParams),
+                        sigma: wp.array(dtype=wp.mat33)):
+    """Cauchy stress sigma = tau / J [Pa] of each particle."""
+    p = wp.tid()
+    m = materials[mat[p]]
+    tau = mpm_kirchhoff(F[p], Jp[p], C[p], m)
+    J = wp.determinant(F[p])
+    if m.kind == M_FLUID:
+        J = Jp[p]
+    sigma[p] = tau / J
+
+
+@wp.kernel
+def mpm_splat_volume(x: wp.array(dtype=wp.vec3), vol: wp.array(dtype=float),
+                     owner: wp.array(dtype=int), which: int, origin: wp.vec3, h: float,
+                     field: wp.array3d(dtype=float)):
+    """Volume fraction field (quadratic B-spline splat of particle volumes) of one object."""
+    p = wp.tid()
+    if owner[p] == which:
+        xg = (x[p] - origin) / h
+        base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
+                        int(wp.floor(xg[2] - 0.5)))
+        fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
+        w = mpm_weights(fx)
+        s = vol[p] / (h * h * h)
+        for i in range(3):
+            for j in range(3):
+                for k in range(3):
+                    wp.atomic_add(field, base[0] + i, base[1] + j, base[2] + k,
+                                  w[i, 0] * w[j, 1] * w[k, 2] * s)
+
+
+@wp.kernel
+def mpm_sdf_points(points: wp.array(dtype=wp.vec3), kind: int, half: wp.vec3,
+                   out: wp.array(dtype=float)):
+    """Signed distance [m] of points (shape frame) to an analytic shape."""
+    p = wp.tid()
+    out[p] = mpm_sdf(kind, points[p], half)
+
+
+@wp.kernel
+def mpm_gather(src: wp.array(dtype=Any), perm: wp.array(dtype=int), dst: wp.array(dtype=Any)):
+    i = wp.tid()
+    dst[i] = src[perm[i]]
+
+
+# every overload declared up front, so the module (and its cache hash) is complete at first load
+for _t in (wp.vec3, wp.mat33, float, int):
+    wp.overload(mpm_gather, {"src": wp.array(dtype=_t), "perm": wp.array(dtype=int),
+                             "dst": wp.array(dtype=_t)})

@@ -1,0 +1,182 @@
+"""From a scene file (dict) to an :class:`~tpadsl_warp_mpm.solver.MpmSolver` set-up.
+
+Reads the environment node (Boundary.boundary/condition/friction, ExternalForce.force_value,
+Temporal.total_frames/fps), every object's binds (position, size, material), its feature
+values in the scene tree (Shape.shape, Physics.*) and its initial velocity. Target objects
+become particles; static collision objects become analytic SDF colliders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from tpadsl.backends import BackendError
+
+from .materials import MaterialKind, MaterialSpec, material_from_features
+from .solver import Collider, Walls
+
+
+@dataclass(slots=True)
+class SceneObject:
+    """One object: id, shape symbol, centre and full size [m], velocity [m/s]."""
+
+    id: str
+    shape: str
+    center: np.ndarray
+    size: np.ndarray
+    velocity: np.ndarray
+    static: bool
+    collider: bool
+    material: MaterialSpec | None = None
+    friction: float | None = None
+
+
+@dataclass(slots=True)
+class SceneSetup:
+    """Everything the simulator needs from a scene, SI units."""
+
+    objects: list[SceneObject]
+    domain_lo: np.ndarray
+    domain_hi: np.ndarray
+    boundary: str
+    condition: str
+    friction: float
+    accel: np.ndarray
+    n_frames: int
+    fps: float
+    extra: dict = field(default_factory=dict)
+
+
+def _tree_nodes(tree: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
+    out: dict[str, Mapping[str, Any]] = {}
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if not isinstance(node, Mapping):
+            continue
+        if "id" in node:
+            out[str(node["id"])] = node
+        stack.extend(node.get("children", ()) or ())
+    return out
+
+
+def _features(node: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """{attribute: {feature: value}} of a tree node."""
+    out: dict[str, dict[str, Any]] = {}
+    for attr, feats in ((node or {}).get("attributes") or {}).items():
+        out[attr] = {f: (v.get("value") if isinstance(v, Mapping) else v)
+                     for f, v in (feats or {}).items()}
+    return out
+
+
+def _vec(v: Any, what: str, n: int = 3) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=np.float64).reshape(n)
+    except (TypeError, ValueError):
+        raise BackendError(f"scene: {what} must be {n} numbers, got {v!r}") from None
+    if not np.isfinite(a).all():
+        raise BackendError(f"scene: {what} is not finite: {v!r}")
+    return a
+
+
+def read_scene(scene: Mapping[str, Any]) -> SceneSetup:
+    """Parse a scene dict; raises :class:`BackendError` naming the bad field."""
+    if not isinstance(scene, Mapping) or not isinstance(scene.get("objects"), list):
+        raise BackendError("scene: not a tpadsl scene (no 'objects' list)")
+    nodes = _tree_nodes(scene.get("tree") or {})
+    env = _features(nodes.get(str(scene.get("environment", ""))))
+    dom = scene.get("domain") or {"min": [-1.5, 0.0, -1.5], "max": [1.5, 3.0, 1.5]}
+    lo, hi = _vec(dom.get("min"), "domain.min"), _vec(dom.get("max"), "domain.max")
+    if not (hi > lo).all():
+        raise BackendError(f"scene: empty domain {lo.tolist()} .. {hi.tolist()}")
+    bnd = env.get("Boundary", {})
+    boundary = str(bnd.get("boundary", "floor")).lower()
+    condition = str(bnd.get("condition", "slip")).lower()
+    if boundary not in ("box", "floor"):
+        raise BackendError(f"scene: Boundary.boundary must be 'box' or 'floor', got {boundary!r}")
+    if condition not in ("sticky", "slip", "separate"):
+        raise BackendError(f"scene: Boundary.condition must be sticky/slip/separate, got "
+                           f"{condition!r}")
+    friction = float(bnd.get("friction", 0.0) or 0.0)
+    force = env.get("ExternalForce", {}).get("force_value", [0.0, -9.81, 0.0])
+    accel = _vec(force, "ExternalForce.force_value")
+    temporal = env.get("Temporal", {})
+    fps = float(temporal.get("fps", 24.0) or 24.0)
+    n_frames = int(temporal.get("total_frames", 48) or 48)
+    if fps <= 0 or n_frames < 1:
+        raise BackendError(f"scene: Temporal fps={fps}, total_frames={n_frames} are invalid")
+    objects = []
+    for i, o in enumerate(scene["objects"]):
+        oid = str(o.get("id", f"object_{i}"))
+        feats = _features(nodes.get(oid))
+        binds = o.get("binds") or {}
+        phys = dict(feats.get("Physics", {}))
+        if "material" in binds:
+            phys["material"] = binds["material"]
+        shape = str(feats.get("Shape", {}).get("shape", binds.get("shape", "cube")))
+        collider = bool(o.get("static")) or o.get("pool") == "collision"
+        obj = SceneObject(
+            id=oid, shape=shape, center=_vec(binds.get("position"), f"{oid}.position"),
+            size=_vec(binds.get("size"), f"{oid}.size"),
+            velocity=_vec(o.get("velocity", [0, 0, 0]), f"{oid}.velocity"),
+            static=bool(o.get("static")), collider=collider,
+            friction=float(phys["friction"]) if phys.get("friction") is not None else None)
+        if (obj.size <= 0).any():
+            raise BackendError(f"scene: {oid}.size must be positive, got {obj.size.tolist()}")
+        if not collider:
+            if "material" not in phys:
+                raise BackendError(f"scene: object {oid!r} has no material")
+            obj.material = material_from_features(phys, where=f"object {oid!r}")
+        objects.append(obj)
+    if not any(not o.collider for o in objects):
+        raise BackendError("scene: no dynamic object to simulate")
+    return SceneSetup(objects=objects, domain_lo=lo, domain_hi=hi, boundary=boundary,
+                      condition=condition, friction=friction, accel=accel, n_frames=n_frames,
+                      fps=fps)
+
+
+def grid_for(setup: SceneSetup, *, resolution: int, floor_margin: float):
+    """(dx, origin, shape, walls) of the grid of a scene.
+
+    ``resolution`` cells span the domain's longest side. With a Box boundary the walls are the
+    domain's faces; with a Floor only the floor (domain min y) is the scene's boundary, and
+    the grid extends ``floor_margin`` x the domain size beyond the domain sideways and upwards,
+    closed by far walls of the same condition.
+    """
+    lo, hi = setup.domain_lo, setup.domain_hi
+    ext = hi - lo
+    dx = float(ext.max()) / resolution
+    if setup.boundary == "floor":
+        m = floor_margin * ext
+        wlo = np.array([lo[0] - m[0], lo[1], lo[2] - m[2]])
+        whi = hi + m
+    else:
+        wlo, whi = lo.copy(), hi.copy()
+    pad = 3
+    origin = wlo - pad * dx
+    shape = np.ceil((whi - wlo) / dx).astype(int) + 2 * pad + 1
+    walls = Walls(lo=tuple(wlo), hi=tuple(whi), condition=setup.condition,
+                  friction=setup.friction)
+    return dx, origin, tuple(int(s) for s in shape), walls
+
+
+def colliders_for(setup: SceneSetup) -> list[Collider]:
+    """Static collision objects as analytic SDF colliders (the scene's boundary condition;
+    the collider's own friction factor, else the boundary's)."""
+    from .particles import sdf_kind
+
+    out = []
+    for o in setup.objects:
+        if o.collider:
+            out.append(Collider(shape=sdf_kind(o.shape), center=tuple(o.center),
+                                half=tuple(0.5 * o.size), condition=setup.condition,
+                                friction=setup.friction if o.friction is None else o.friction))
+    return out
+
+
+def is_surface(spec: MaterialSpec) -> bool:
+    return spec.kind in (MaterialKind.FLUID, MaterialKind.SNOW, MaterialKind.SAND,
+                         MaterialKind.MUD, MaterialKind.FRACTURE)

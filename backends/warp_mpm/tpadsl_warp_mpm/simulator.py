@@ -1,0 +1,160 @@
+"""The ``warp-mpm`` simulator backend: a scene in, a simulation result out.
+
+Warp is imported in :meth:`SimulatorWarpMpm.prepare` / :meth:`~SimulatorWarpMpm.run`, never at
+import. See docs/mpm.md for the physics, the parameter mapping and the output layout.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, ClassVar, Mapping
+
+import numpy as np
+
+from tpadsl.backends import BackendError, SimulationFailed, Simulator
+
+from . import __version__
+
+
+class SimulatorWarpMpm(Simulator):
+    """Explicit MLS-MPM (quadratic B-splines, APIC) on Warp, ``cpu`` or ``cuda:N``.
+
+    Options: ``resolution`` grid cells along the domain's longest side; ``ppc`` particles per
+    cell per axis; ``cfl`` / ``wave_cfl`` Courant numbers on particle speed and elastic wave
+    speed; ``duration`` [s] overrides the scene's total frames / fps; ``surfaces`` writes
+    surface meshes; ``floor_margin`` how far the grid reaches beyond the domain with a Floor
+    boundary (fraction of the domain size); ``max_substeps`` per frame before giving up;
+    ``sort_every`` frames between particle sorts; ``use_graph`` CUDA graph capture;
+    ``rigid_projection`` (experimental, off) projects near-rigid objects' particle velocities
+    onto rigid motion every substep instead of relying on their capped stiffness alone.
+    """
+
+    name: ClassVar[str] = "warp-mpm"
+    version: ClassVar[str] = __version__
+    family: ClassVar[str] = "mpm"
+    capabilities: ClassVar[frozenset[str]] = frozenset({"mpm", "cpu", "cuda", "fluid", "snow",
+                                                         "sand", "mud", "elastic", "rigid",
+                                                         "fracture"})
+    requires: ClassVar[tuple[str, ...]] = ("warp",)
+    install_names: ClassVar[Mapping[str, str]] = {"warp": "warp-lang"}
+
+    def __init__(self, *, resolution: int = 64, ppc: int = 2, cfl: float = 0.4,
+                 wave_cfl: float = 0.4, duration: float | None = None, surfaces: bool = True,
+                 floor_margin: float = 0.5, max_substeps: int = 4000, sort_every: int = 4,
+                 use_graph: bool = True, velocities: bool = True, rigid_projection: bool = False):
+        if not (isinstance(resolution, int) and 8 <= resolution <= 1024):
+            raise BackendError(f"warp-mpm: resolution must be an int in [8, 1024], got {resolution!r}")
+        if not (isinstance(ppc, int) and 1 <= ppc <= 4):
+            raise BackendError(f"warp-mpm: ppc must be an int in [1, 4], got {ppc!r}")
+        if not (0 < cfl <= 1 and 0 < wave_cfl <= 1):
+            raise BackendError(f"warp-mpm: cfl and wave_cfl must be in (0, 1], got {cfl}, {wave_cfl}")
+        if duration is not None and not duration > 0:
+            raise BackendError(f"warp-mpm: duration must be positive, got {duration!r}")
+        self.resolution, self.ppc, self.cfl, self.wave_cfl = resolution, ppc, cfl, wave_cfl
+        self.duration, self.surfaces, self.floor_margin = duration, surfaces, floor_margin
+        self.max_substeps, self.sort_every, self.use_graph = max_substeps, sort_every, use_graph
+        self.velocities, self.rigid_projection = velocities, rigid_projection
+        self._cache_dir: Path | None = None
+
+    def prepare(self, *, cache_dir: Path, device: str) -> None:
+        """Initialise Warp with its kernel cache under ``cache_dir`` and load the kernels."""
+        self.check_device(device)
+        from .solver import init_warp
+
+        wp = init_warp(Path(cache_dir) / "warp" if cache_dir else None)
+        from . import kernels as K
+
+        wp.load_module(K, device=device)
+        self._cache_dir = Path(cache_dir) if cache_dir else None
+
+    # ---- building ----
+    def build(self, scene: Mapping[str, Any], *, device: str):
+        """(setup, solver, blocks info) for a scene, particles uploaded to ``device``."""
+        from .materials import MaterialKind
+        from .particles import fill_shape, shape_sdf, sdf_kind
+        from .scene import colliders_for, grid_for, read_scene
+        from .solver import MpmSolver, ParticleBlock
+
+        setup = read_scene(scene)
+        dx, origin, shape, walls = grid_for(setup, resolution=self.resolution,
+                                            floor_margin=self.floor_margin)
+        colliders = colliders_for(setup)
+        dyn = [o for o in setup.objects if not o.collider]
+        materials = [o.material for o in dyn]
+        solver = MpmSolver(device=device, dx=dx, origin=origin, shape=shape, materials=materials,
+                           walls=walls, colliders=colliders, accel=setup.accel, cfl=self.cfl,
+                           wave_cfl=self.wave_cfl, max_substeps=self.max_substeps,
+                           sort_every=self.sort_every, use_graph=self.use_graph)
+        h = dx / self.ppc
+        blocks, body = [], 0
+        for k, o in enumerate(dyn):
+            x, vol = fill_shape(o.shape, o.center, o.size, h, device="cpu")
+            keep = np.ones(len(x), bool)
+            for c in colliders:       # particles never start inside a static collider
+                keep &= shape_sdf(c.shape, x - np.asarray(c.center), np.asarray(c.half)) > 0
+            keep &= (x > np.asarray(walls.lo)).all(1) & (x < np.asarray(walls.hi)).all(1)
+            if not keep.any():
+                raise SimulationFailed("object has no particles", backend=self.name,
+                                       detail=f"{o.id!r} lies inside a collider or a wall")
+            rigid = self.rigid_projection and o.material.kind is MaterialKind.RIGID
+            blocks.append(ParticleBlock(positions=x[keep], velocity=o.velocity,
+                                        volume=vol[keep], material=k, owner=k,
+                                        body=body if rigid else -1))
+            body += rigid
+        solver.set_particles(blocks)
+        return setup, solver, dyn
+
+    # ---- running ----
+    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
+        from .output import FrameWriter
+        from .solver import init_warp
+
+        self.check_device(device)
+        init_warp(self._cache_dir / "warp" if self._cache_dir else None)
+        start = time.perf_counter()
+        setup, solver, dyn = self.build(scene, device=device)
+        fps = setup.fps
+        n_frames = setup.n_frames if self.duration is None else \
+            max(2, int(round(self.duration * fps)) + 1)
+        limit = _energy_limit(solver, setup)
+        params = {
+            "method": "MLS-MPM (quadratic B-splines, APIC)", "dx": solver.dx,
+            "grid_origin": solver.origin.tolist(), "grid_shape": list(solver.shape),
+            "ppc": self.ppc, "cfl": self.cfl, "wave_cfl": self.wave_cfl,
+            "n_particles": solver.n, "gravity": setup.accel.tolist(),
+            "boundary": setup.boundary, "condition": setup.condition,
+            "friction": setup.friction, "walls": {"lo": list(solver.walls.lo),
+                                                  "hi": list(solver.walls.hi)},
+            "colliders": [{"shape": c.shape, "center": list(c.center), "half": list(c.half),
+                           "friction": c.friction} for c in solver.colliders],
+            "materials": {o.id: o.material.to_json() for o in dyn},
+            "n_frames": n_frames, "fps": fps,
+        }
+        total_sub, dts = 0, []
+        with self.open_result(scene, out_dir=out_dir, device=device, fps=fps,
+                              parameters=params) as w:
+            fw = FrameWriter(w, solver, setup, dyn, surfaces=self.surfaces,
+                             velocities=self.velocities)
+            fw.write(0)
+            for f in range(1, n_frames):
+                nsub, dt = solver.advance(1.0 / fps, frame=f)
+                total_sub += nsub
+                dts.append(dt)
+                solver.check(frame=f, energy_limit=limit)
+                fw.write(f)
+            wall = time.perf_counter() - start
+            w.set_timing(wall_s=wall, substeps=max(1, round(total_sub / max(1, n_frames - 1))),
+                         dt=float(min(dts)) if dts else 1.0 / fps)
+        return w.close()
+
+
+def _energy_limit(solver, setup) -> float:
+    """Kinetic energy a dissipative system can never exceed [J]: initial kinetic energy plus
+    the work of the body force over the grid's diagonal, doubled for safety."""
+    m = solver.mass_np.astype(np.float64)
+    v = solver.velocities().astype(np.float64)
+    ke0 = 0.5 * float((m * (v ** 2).sum(1)).sum())
+    diag = float(np.linalg.norm(np.asarray(solver.shape) * solver.dx))
+    work = float(m.sum()) * float(np.linalg.norm(setup.accel)) * diag
+    return 2.0 * (ke0 + work) + 1e-6

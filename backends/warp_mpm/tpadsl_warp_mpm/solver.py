@@ -1,0 +1,394 @@
+"""The MLS-MPM solver: particle and grid state on one Warp device, substepping, checks.
+
+:class:`MpmSolver` is independent of scene files; :mod:`tpadsl_warp_mpm.scene` builds one from
+a scene and :mod:`tpadsl_warp_mpm.simulator` writes results. Units: SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from tpadsl.backends import SimulationFailed
+
+from .materials import MaterialKind, MaterialSpec
+
+BC_CODES = {"sticky": 0, "slip": 1, "separate": 2}
+SDF_CODES = {"box": 0, "ellipsoid": 1, "sphere": 1, "cylinder": 2, "capsule": 3, "cone": 4,
+             "torus": 5}
+
+
+def init_warp(cache_dir=None):
+    """Import warp with its kernel cache in ``cache_dir`` (default tpadsl.paths.cache_dir("warp"))."""
+    import warp as wp
+
+    if not getattr(wp, "_tpadsl_mpm_init", False):
+        from tpadsl.paths import cache_dir as tp_cache
+
+        wp.config.kernel_cache_dir = str(cache_dir or tp_cache("warp"))
+        wp.config.quiet = True
+        wp.init()
+        wp._tpadsl_mpm_init = True
+    return wp
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Collider:
+    """A static analytic SDF collider: ``shape`` in SDF_CODES, centre and half extents [m]."""
+
+    shape: str
+    center: tuple[float, float, float]
+    half: tuple[float, float, float]
+    condition: str = "slip"
+    friction: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Walls:
+    """Axis-aligned walls at ``lo``/``hi`` [m]; ``active`` flags (x-, x+, y-, y+, z-, z+).
+
+    ``condition`` (sticky / slip / separate) and Coulomb ``friction`` apply to every wall, or
+    per wall when given as 6-tuples in the same order.
+    """
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    active: tuple[bool, ...] = (True,) * 6
+    condition: str | tuple[str, ...] = "slip"
+    friction: float | tuple[float, ...] = 0.0
+
+    def per_face(self) -> tuple[list[int], list[float]]:
+        cond = [self.condition] * 6 if isinstance(self.condition, str) else list(self.condition)
+        fr = [self.friction] * 6 if np.isscalar(self.friction) else list(self.friction)
+        return [BC_CODES[c] for c in cond], [float(f) for f in fr]
+
+
+@dataclass(slots=True)
+class ParticleBlock:
+    """Particles of one object before upload: positions [m], velocity [m/s], volume [m^3]."""
+
+    positions: np.ndarray
+    velocity: np.ndarray
+    volume: np.ndarray
+    material: int
+    owner: int
+    body: int = -1
+
+
+@dataclass(slots=True)
+class StepStats:
+    substeps: int = 0
+    dt: float = 0.0
+    sorts: int = 0
+    graph: bool = False
+    history: list = field(default_factory=list)
+
+
+class MpmSolver:
+    """Explicit MLS-MPM on a dense grid ``origin + index * dx`` of ``shape`` nodes.
+
+    ``walls`` bound the domain; ``colliders`` are static SDFs; ``accel`` the body acceleration
+    [m/s^2] (gravity + wind). Particles outside ``[origin + 0.6 dx, origin + (shape - 1.6) dx]``
+    count as escaped (reported by :meth:`check`).
+    """
+
+    def __init__(self, *, device: str, dx: float, origin: Sequence[float], shape: Sequence[int],
+                 materials: Sequence[MaterialSpec], walls: Walls,
+                 colliders: Sequence[Collider] = (), accel=(0.0, -9.81, 0.0), cfl: float = 0.4,
+                 wave_cfl: float = 0.4, max_substeps: int = 5000, sort_every: int = 4,
+                 use_graph: bool = True):
+        wp = init_warp()
+        from . import kernels as K
+
+        self.wp, self.K, self.device = wp, K, device
+        self.dx = float(dx)
+        self.origin = np.asarray(origin, np.float64)
+        self.shape = tuple(int(n) for n in shape)
+        self.materials = list(materials)
+        self.walls, self.colliders = walls, list(colliders)
+        self.accel = np.asarray(accel, np.float64)
+        self.cfl, self.wave_cfl, self.max_substeps = cfl, wave_cfl, max_substeps
+        self.sort_every = sort_every
+        self.use_graph = use_graph and device.startswith("cuda")
+        self.stats = StepStats()
+        self._graphs: dict = {}
+        self._frame = 0
+        self.time = 0.0
+        d = device
+        self.grid_m = wp.zeros(self.shape, dtype=float, device=d)
+        self.grid_mv = wp.zeros(self.shape, dtype=wp.vec3, device=d)
+        self.grid_v = wp.zeros(self.shape, dtype=wp.vec3, device=d)
+        params = []
+        for m in self.materials:
+            mp = K.MaterialParams()
+            (kind, mp.mu, mp.lam, mp.bulk, mp.visc, mp.yield_stress, mp.alpha, mp.theta_c,
+             mp.theta_s, mp.hardening, mp.crack, mp.gamma) = m.row()
+            mp.kind = int(kind)
+            params.append(mp)
+        self.mat_params = wp.array(params, dtype=K.MaterialParams, device=d)
+        self.walls_arr = wp.array([int(a) for a in walls.active], dtype=int, device=d)
+        bc, mu = walls.per_face()
+        self.wall_bc = wp.array(bc, dtype=int, device=d)
+        self.wall_mu = wp.array(mu, dtype=float, device=d)
+        cols = self.colliders
+        self.col_kind = wp.array([SDF_CODES[c.shape] for c in cols] or [0], dtype=int, device=d)
+        self.col_center = wp.array([c.center for c in cols] or [(0, 0, 0)], dtype=wp.vec3, device=d)
+        self.col_half = wp.array([c.half for c in cols] or [(1, 1, 1)], dtype=wp.vec3, device=d)
+        self.col_bc = wp.array([BC_CODES[c.condition] for c in cols] or [0], dtype=int, device=d)
+        self.col_mu = wp.array([c.friction for c in cols] or [0.0], dtype=float, device=d)
+        self.escaped = wp.zeros(1, dtype=int, device=d)
+        self.n = 0
+        # a particle's 3x3x3 stencil must stay on the grid
+        self.safe_lo = self.origin + 0.6 * self.dx
+        self.safe_hi = self.origin + (np.asarray(self.shape) - 1.6) * self.dx
+
+    # ---- particles ----
+    def set_particles(self, blocks: Sequence[ParticleBlock]) -> None:
+        """Upload all particles; masses from each material's density."""
+        wp, d = self.wp, self.device
+        x = np.concatenate([b.positions for b in blocks]).astype(np.float32)
+        n = len(x)
+        if n == 0:
+            raise SimulationFailed("no particles", detail="every object is too small for the grid")
+        lo, hi = x.min(0), x.max(0)
+        if (lo < self.safe_lo).any() or (hi > self.safe_hi).any():
+            raise SimulationFailed("particles outside the grid at the start",
+                                   detail=f"bounds {lo} .. {hi}, grid safe region "
+                                          f"{self.safe_lo} .. {self.safe_hi}")
+        v = np.concatenate([np.broadcast_to(np.asarray(b.velocity, np.float32), b.positions.shape)
+                            for b in blocks])
+        vol = np.concatenate([b.volume for b in blocks]).astype(np.float32)
+        mat = np.concatenate([np.full(len(b.positions), b.material, np.int32) for b in blocks])
+        owner = np.concatenate([np.full(len(b.positions), b.owner, np.int32) for b in blocks])
+        body = np.concatenate([np.full(len(b.positions), b.body, np.int32) for b in blocks])
+        rho = np.array([m.density for m in self.materials], np.float64)
+        mass = (vol * rho[mat]).astype(np.float32)
+        jp = np.ones(n, np.float32)
+        kinds = np.array([int(m.kind) for m in self.materials])
+        jp[kinds[mat] == int(MaterialKind.FRACTURE)] = 0.0     # damage starts at 0
+        self.n = n
+        self.x = wp.array(x, dtype=wp.vec3, device=d)
+        self.v = wp.array(v, dtype=wp.vec3, device=d)
+        self.C = wp.zeros(n, dtype=wp.mat33, device=d)
+        self.F = wp.array(np.tile(np.eye(3, dtype=np.float32), (n, 1, 1)), dtype=wp.mat33, device=d)
+        self.Jp = wp.array(jp, dtype=float, device=d)
+        self.mat = wp.array(mat, dtype=int, device=d)
+        self.owner = wp.array(owner, dtype=int, device=d)
+        self.body = wp.array(body, dtype=int, device=d)
+        self.mass = wp.array(mass, dtype=float, device=d)
+        self.vol = wp.array(vol, dtype=float, device=d)
+        self.pid = wp.array(np.arange(n, dtype=np.int32), dtype=int, device=d)
+        self.mass_np = mass
+        self.owner_np = owner
+        self.n_bodies = int(body.max()) + 1 if (body >= 0).any() else 0
+        nb = max(self.n_bodies, 1)
+        self.rb_m = wp.zeros(nb, dtype=float, device=d)
+        self.rb_mx = wp.zeros(nb, dtype=wp.vec3, device=d)
+        self.rb_mv = wp.zeros(nb, dtype=wp.vec3, device=d)
+        self.rb_L = wp.zeros(nb, dtype=wp.vec3, device=d)
+        self.rb_I = wp.zeros(nb, dtype=wp.mat33, device=d)
+        self.rb_R = wp.array(np.tile(np.eye(3, dtype=np.float32), (nb, 1, 1)), dtype=wp.mat33,
+                             device=d)
+        self._keys = wp.zeros(2 * n, dtype=int, device=d)
+        self._vals = wp.zeros(2 * n, dtype=int, device=d)
+        self.max_wave = max([m.wave_speed() for m in self.materials] + [0.0])
+        self._graphs.clear()
+        self._region = (np.zeros(3, np.int64), np.asarray(self.shape, np.int64))
+
+    # ---- stepping ----
+    def stable_dt(self, vmax: float) -> float:
+        """Largest stable step [s]: CFL on particle speed and on the elastic wave speed."""
+        lim = [self.cfl * self.dx / max(vmax, 1e-6)]
+        wave = self.wave_speed()
+        if wave > 0:
+            lim.append(self.wave_cfl * self.dx / wave)
+        return min(lim)
+
+    def wave_speed(self) -> float:
+        """Fastest elastic wave speed now [m/s]; snow stiffens with compaction (hardening)."""
+        c = self.max_wave
+        snow = [i for i, m in enumerate(self.materials) if m.kind is MaterialKind.SNOW]
+        if snow:
+            jp, mat = self.Jp.numpy(), self.mat.numpy()
+            for i in snow:
+                m = self.materials[i]
+                sel = jp[mat == i]
+                if len(sel):
+                    harden = math.exp(m.hardening * max(0.0, 1.0 - float(sel.min())))
+                    c = max(c, m.wave_speed() * math.sqrt(harden))
+        return c
+
+    def _substep(self, dt: float, lo, dims) -> None:
+        wp, K, d = self.wp, self.K, self.device
+        lo3 = wp.vec3i(*[int(a) for a in lo])
+        dims = tuple(int(a) for a in dims)
+        o = wp.vec3(*self.origin)
+        wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid_m, self.grid_mv, lo3], device=d)
+        wp.launch(K.mpm_p2g, dim=self.n, device=d, inputs=[
+            self.x, self.v, self.C, self.F, self.Jp, self.mat, self.mass, self.vol,
+            self.mat_params, o, self.dx, dt, self.grid_m, self.grid_mv])
+        w = self.walls
+        wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
+            self.grid_m, self.grid_mv, self.grid_v, lo3, o, self.dx, dt, wp.vec3(*self.accel),
+            wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
+            self.col_kind, self.col_center, self.col_half, self.col_bc,
+            self.col_mu, len(self.colliders)])
+        slo, shi = wp.vec3(*self.safe_lo), wp.vec3(*self.safe_hi)
+        wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
+            self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
+            self.grid_v, o,
+            self.dx, dt, slo, shi, self.escaped])
+        if self.n_bodies:
+            for a in (self.rb_m, self.rb_mx, self.rb_mv, self.rb_L, self.rb_I):
+                a.zero_()
+            wp.launch(K.mpm_rigid_sum, dim=self.n, device=d, inputs=[
+                self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_mv])
+            wp.launch(K.mpm_rigid_moments, dim=self.n, device=d, inputs=[
+                self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_L,
+                self.rb_I])
+            wp.launch(K.mpm_rigid_rotate, dim=self.n_bodies, device=d, inputs=[
+                self.rb_L, self.rb_I, self.rb_R, dt])
+            wp.launch(K.mpm_rigid_apply, dim=self.n, device=d, inputs=[
+                self.x, self.v, self.C, self.body, self.rb_m, self.rb_mx, self.rb_mv, self.rb_L,
+                self.rb_I, self.rb_R, dt, slo, shi, self.escaped])
+
+    def _active_region(self, x: np.ndarray, reach: float):
+        """Grid nodes any particle can touch within ``reach`` [m] (CPU: skip empty grid)."""
+        lo = np.floor((x.min(0) - reach - self.origin) / self.dx) - 2
+        hi = np.ceil((x.max(0) + reach - self.origin) / self.dx) + 3
+        lo = np.clip(lo, 0, np.asarray(self.shape)).astype(np.int64)
+        hi = np.clip(hi, 0, np.asarray(self.shape)).astype(np.int64)
+        return lo, hi
+
+    def advance(self, duration: float, *, frame: int | None = None) -> tuple[int, float]:
+        """Advance by ``duration`` [s] in equal substeps; returns (substeps, dt)."""
+        wp = self.wp
+        x, v = self.positions_sorted(), self.velocities_sorted()
+        vmax = float(np.sqrt((v.astype(np.float64) ** 2).sum(1).max())) if self.n else 0.0
+        vmax += float(np.linalg.norm(self.accel)) * duration
+        nsub = max(1, math.ceil(duration / self.stable_dt(vmax) - 1e-9))
+        if nsub > self.max_substeps:
+            raise SimulationFailed("time step collapsed", frame=frame, backend="warp-mpm",
+                                   detail=f"{nsub} substeps needed for one frame "
+                                          f"(max speed {vmax:.3g} m/s); limit {self.max_substeps}")
+        dt = duration / nsub
+        if self.sort_every and self._frame % self.sort_every == 0:
+            self.sort()
+        if self.use_graph:
+            key = dt
+            graph = self._graphs.get(key)
+            if graph is None:
+                self._substep(dt, (0, 0, 0), self.shape)     # compile outside the capture
+                wp.synchronize_device(self.device)
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self._substep(dt, (0, 0, 0), self.shape)
+                graph = self._graphs[key] = cap.graph
+                nsub -= 1
+                dt_done = 1
+            else:
+                dt_done = 0
+            for _ in range(nsub):
+                wp.capture_launch(graph)
+            nsub += dt_done
+            self.stats.graph = True
+        else:
+            if self.device == "cpu":
+                reach = (vmax + 1.0) * duration * 2.0 + 2 * self.dx
+                lo, hi = self._active_region(x, reach)
+            else:
+                lo, hi = np.zeros(3, np.int64), np.asarray(self.shape, np.int64)
+            for _ in range(nsub):
+                self._substep(dt, lo, hi - lo)
+        self._frame += 1
+        self.time += duration
+        self.stats.substeps, self.stats.dt = nsub, dt
+        return nsub, dt
+
+    def sort(self) -> None:
+        """Reorder particles by grid cell (memory locality of the scatter/gather)."""
+        wp, K, d = self.wp, self.K, self.device
+        n = self.n
+        wp.launch(K.mpm_cell_keys, dim=n, device=d, inputs=[
+            self.x, wp.vec3(*self.origin), self.dx, self.shape[1], self.shape[2], self._keys,
+            self._vals])
+        from warp.utils import radix_sort_pairs
+
+        radix_sort_pairs(self._keys, self._vals, n)
+        perm = self._vals[:n]
+        for name in ("x", "v", "C", "F", "Jp", "mat", "owner", "body", "mass", "vol", "pid"):
+            arr = getattr(self, name)
+            out = wp.empty_like(arr)
+            wp.copy(out, arr)
+            _gather(wp, arr, out, perm, d)
+        self.stats.sorts += 1     # arrays keep their buffers: captured graphs stay valid
+
+    # ---- state readout (original particle order) ----
+    def _unsort(self, a: np.ndarray) -> np.ndarray:
+        out = np.empty_like(a)
+        out[self.pid.numpy()] = a
+        return out
+
+    def positions_sorted(self) -> np.ndarray:
+        return self.x.numpy()
+
+    def velocities_sorted(self) -> np.ndarray:
+        return self.v.numpy()
+
+    def positions(self) -> np.ndarray:
+        """Particle positions [m], float32 (N, 3), in the order they were given."""
+        return self._unsort(self.x.numpy())
+
+    def velocities(self) -> np.ndarray:
+        return self._unsort(self.v.numpy())
+
+    def deformation(self) -> np.ndarray:
+        return self._unsort(self.F.numpy())
+
+    def plastic(self) -> np.ndarray:
+        """Per-particle scalar: J (fluid), plastic J (snow), damage (fracture)."""
+        return self._unsort(self.Jp.numpy())
+
+    def masses(self) -> np.ndarray:
+        return self._unsort(self.mass.numpy())
+
+    def stress(self) -> np.ndarray:
+        """Cauchy stress [Pa] of every particle, float32 (N, 3, 3), original order."""
+        wp = self.wp
+        sig = wp.zeros(self.n, dtype=wp.mat33, device=self.device)
+        wp.launch(self.K.mpm_particle_cauchy, dim=self.n, device=self.device, inputs=[
+            self.F, self.Jp, self.C, self.mat, self.mat_params, sig])
+        return self._unsort(sig.numpy())
+
+    def rigid_rotations(self) -> np.ndarray:
+        return self.rb_R.numpy()
+
+    def check(self, *, frame: int, energy_limit: float | None = None) -> dict:
+        """Raise :class:`SimulationFailed` on NaN, escaped particles or energy blow-up;
+        returns per-frame diagnostics (kinetic energy [J], max speed [m/s])."""
+        x, v = self.x.numpy(), self.v.numpy()
+        if not (np.isfinite(x).all() and np.isfinite(v).all()):
+            raise SimulationFailed("diverged", frame=frame, backend="warp-mpm",
+                                   detail="NaN or infinite particle state")
+        esc = int(self.escaped.numpy()[0])
+        if esc:
+            raise SimulationFailed("particles escaping", frame=frame, backend="warp-mpm",
+                                   detail=f"{esc} particle-substeps left the grid")
+        m = self.mass.numpy().astype(np.float64)
+        v64 = v.astype(np.float64)
+        ke = 0.5 * float((m * (v64 ** 2).sum(1)).sum())
+        vmax = float(np.sqrt((v64 ** 2).sum(1).max()))
+        if energy_limit is not None and ke > energy_limit:
+            raise SimulationFailed("energy blow-up", frame=frame, backend="warp-mpm",
+                                   detail=f"kinetic energy {ke:.3g} J exceeds the bound "
+                                          f"{energy_limit:.3g} J (initial kinetic + potential "
+                                          f"+ work of external forces)")
+        return {"kinetic_energy": ke, "max_speed": vmax}
+
+
+def _gather(wp, dst, src, perm, device):
+    from . import kernels as K
+
+    wp.launch(K.mpm_gather, dim=len(perm), inputs=[src, perm, dst], device=device)

@@ -1,0 +1,176 @@
+"""warp-mpm: integrator exactness, conservation, scene I/O and failure reporting (CPU)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("warp")
+pytest.importorskip("tpadsl_warp_mpm")
+
+from mpm_setups import block, make_solver  # noqa: E402
+
+from tpadsl.backends import BackendError, SimulationFailed, load_backend  # noqa: E402
+from tpadsl.simresult import SimResult  # noqa: E402
+from tpadsl_warp_mpm.materials import material_from_features  # noqa: E402
+
+G = 9.81
+
+
+def _elastic(**kw):
+    return material_from_features({"material": "elastic", "youngs_modulus": 1e5,
+                                   "poisson_ratio": 0.3, "density": 1000.0, **kw})
+
+
+def test_free_fall_matches_symplectic_euler():
+    """A stress-free block falls as z0 - g t (t + h) / 2 (symplectic Euler, step h)."""
+    dx = 0.02
+    s = make_solver(materials=[_elastic()], dx=dx, lo=(0, 0, 0), hi=(0.4, 1.2, 0.4),
+                    walls=(False,) * 6)
+    s.set_particles([block((0.1, 0.8, 0.1), (0.2, 0.9, 0.2), dx / 2)])
+    x0 = s.positions()
+    t = 0.0
+    for f in range(12):
+        n, h = s.advance(1 / 48, frame=f)
+        t += 1 / 48
+    x = s.positions()
+    expect = x0[:, 1] - 0.5 * G * t * (t + h)
+    assert np.abs(x[:, 1] - expect).max() < 2e-5
+    assert np.abs(x[:, [0, 2]] - x0[:, [0, 2]]).max() < 1e-6
+    assert s.velocities()[:, 1] == pytest.approx(-G * t, rel=1e-4)
+
+
+def test_mass_exact_and_momentum_conserved_without_gravity_and_walls():
+    """Two blocks (elastic, fluid) collide; no gravity, no walls: mass exact, momentum to
+    round-off."""
+    dx = 0.02
+    mats = [_elastic(), material_from_features({"material": "fluid", "density": 800.0})]
+    s = make_solver(materials=mats, dx=dx, lo=(0, 0, 0), hi=(0.8, 0.8, 0.8),
+                    walls=(False,) * 6, accel=(0.0, 0.0, 0.0))
+    s.set_particles([
+        block((0.1, 0.3, 0.3), (0.26, 0.46, 0.46), dx / 2, material=0, owner=0,
+              velocity=(1.5, 0.2, 0.0)),
+        block((0.36, 0.32, 0.3), (0.5, 0.5, 0.48), dx / 2, material=1, owner=1,
+              velocity=(-1.0, 0.0, 0.3)),
+    ])
+    m0 = s.masses().astype(np.float64)
+    p0 = (m0[:, None] * s.velocities()).sum(0)
+    for f in range(10):
+        s.advance(1 / 60, frame=f)
+        s.check(frame=f)
+    m = s.masses().astype(np.float64)
+    assert np.array_equal(m, m0)                        # mass is carried, never recomputed
+    p = (m[:, None] * s.velocities().astype(np.float64)).sum(0)
+    scale = np.abs(m0[:, None] * s.velocities()).sum()
+    assert np.abs(p - p0).max() < 1e-5 * scale
+    x = s.positions()
+    assert x[:, 0].max() - x[:, 0].min() > 0.1          # they did move and interact
+
+
+def _scene(material="fluid", boundary="floor", condition="slip", frames=12, **phys):
+    """A minimal hand-written scene: one cube of ``material`` above the floor, one collider."""
+    physics = {"material": {"value": material}, "density": {"value": 1000.0},
+               "friction": {"value": 0.3}, **{k: {"value": v} for k, v in phys.items()}}
+    return {
+        "format": "tpadsl.scene", "domain": {"min": [-0.5, 0.0, -0.5], "max": [0.5, 1.0, 0.5]},
+        "environment": "Env_0",
+        "objects": [
+            {"id": "blob", "pool": "target", "static": False,
+             "binds": {"material": material, "position": [0.0, 0.4, 0.0],
+                       "size": [0.24, 0.24, 0.24]}, "velocity": [0.5, 0.0, 0.0]},
+            {"id": "post", "pool": "collision", "static": True,
+             "binds": {"position": [0.3, 0.1, 0.0], "size": [0.15, 0.2, 0.15]},
+             "velocity": [0.0, 0.0, 0.0]},
+        ],
+        "tree": {"id": "Scene#0", "children": [
+            {"id": "Env_0", "attributes": {
+                "Boundary": {"boundary": {"value": boundary}, "condition": {"value": condition},
+                             "friction": {"value": 0.2}},
+                "ExternalForce": {"force_value": {"value": [0.0, -9.81, 0.0]}},
+                "Temporal": {"total_frames": {"value": frames}, "fps": {"value": 24.0}}}},
+            {"id": "blob", "attributes": {"Shape": {"shape": {"value": "sphere"}},
+                                          "Physics": physics}},
+            {"id": "post", "attributes": {"Shape": {"shape": {"value": "cylinder"}}}},
+        ]},
+    }
+
+
+def test_scene_run_writes_result(tmp_path):
+    sim = load_backend("warp-mpm", resolution=24)
+    sim.prepare(cache_dir=Path(os.environ.get("TPADSL_CACHE_DIR", tmp_path)), device="cpu")
+    scene = _scene("fluid", boundary="box")
+    res = sim.run(scene, out_dir=tmp_path / "out", device="cpu")
+    assert isinstance(res, SimResult) and res.n_frames == 12
+    ids = [o.id for o in res.objects]
+    assert ids == ["post", "blob", "blob_surface"]
+    assert res.provenance.simulator == "warp-mpm" and res.provenance.device == "cpu"
+    assert res.parameters["materials"]["blob"]["model"] == "fluid"
+    last = res.frame(-1)
+    x = last["blob"].positions
+    assert x.shape == res.frame(0)["blob"].positions.shape
+    assert x[:, 1].min() >= -0.05 and x[:, 1].max() < 0.4    # fell and stayed above the floor
+    post = last["post"].vertices
+    inside = (np.abs(x[:, 0] - 0.3) < 0.06) & (np.abs(x[:, 2]) < 0.06) & (x[:, 1] < 0.17)
+    assert not inside.any()                                   # the collider kept fluid out
+    surf = last["blob_surface"]
+    assert len(surf.faces) > 20 and post.shape[1] == 3
+    lo, hi = surf.vertices.min(0), surf.vertices.max(0)
+    assert (lo > x.min(0) - 0.1).all() and (hi < x.max(0) + 0.1).all()
+
+
+def test_elastic_and_rigid_surfaces_follow_particles(tmp_path):
+    sim = load_backend("warp-mpm", resolution=24)
+    for mat in ("elastic", "rigid"):
+        res = sim.run(_scene(mat, youngs_modulus=2e5, poisson_ratio=0.3),
+                      out_dir=tmp_path / mat, device="cpu")
+        first, last = res.frame(0), res.frame(-1)
+        assert res.object("blob_surface").topology.value == "constant"
+        dv = last["blob_surface"].vertices.mean(0) - first["blob_surface"].vertices.mean(0)
+        dx = last["blob"].positions.mean(0) - first["blob"].positions.mean(0)
+        assert np.abs(dv - dx).max() < 0.03
+        if mat == "rigid":   # shape preserved: pairwise distances of the particles
+            a, b = first["blob"].positions, last["blob"].positions
+            da = np.linalg.norm(a[:50, None] - a[None, :50], axis=-1)
+            db = np.linalg.norm(b[:50, None] - b[None, :50], axis=-1)
+            assert np.abs(da - db).max() < 1e-3
+
+
+def test_divergence_is_reported_not_written(tmp_path):
+    sim = load_backend("warp-mpm", resolution=24, max_substeps=2)
+    with pytest.raises(SimulationFailed) as err:
+        sim.run(_scene("elastic", youngs_modulus=1e6), out_dir=tmp_path / "x", device="cpu")
+    assert err.value.reason == "time step collapsed" and err.value.frame == 1
+    assert not (tmp_path / "x" / "sim").exists()
+    s = make_solver(materials=[_elastic()], dx=0.05, lo=(0, 0, 0), hi=(1, 1, 1))
+    s.set_particles([block((0.4, 0.4, 0.4), (0.6, 0.6, 0.6), 0.025, velocity=(0, -3, 0))])
+    with pytest.raises(SimulationFailed, match="energy blow-up"):
+        s.check(frame=0, energy_limit=1e-3)
+
+
+def test_bad_input_is_a_clear_error(tmp_path):
+    with pytest.raises(BackendError, match="resolution"):
+        load_backend("warp-mpm", resolution=2)
+    sim = load_backend("warp-mpm", resolution=16)
+    with pytest.raises(BackendError, match="unknown material 'plasma'"):
+        sim.run(_scene("plasma"), out_dir=tmp_path, device="cpu")
+    bad = _scene("fluid")
+    bad["objects"][0]["binds"]["size"] = [0.1, -1, 0.1]
+    with pytest.raises(BackendError, match="size must be positive"):
+        sim.run(bad, out_dir=tmp_path, device="cpu")
+    with pytest.raises(BackendError, match="device"):
+        sim.run(_scene("fluid"), out_dir=tmp_path, device="tpu")
+    with pytest.raises(BackendError, match="non-physical"):
+        sim.run(_scene("fluid", poisson_ratio=0.7), out_dir=tmp_path, device="cpu")
+    assert not (tmp_path / "sim").exists()
+
+
+def test_discovered_as_mpm_family():
+    from tpadsl.backends import available_backends, find_simulator
+
+    assert "warp-mpm" in [b.name for b in available_backends()]
+    sim = find_simulator("mpm", capabilities={"cpu"})
+    assert sim.family == "mpm" and sim.name == "warp-mpm"

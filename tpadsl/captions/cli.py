@@ -1,0 +1,103 @@
+"""Command-line parts of captions: `tpadsl describe`, `tpadsl vocab`, `tpadsl sample --captions N`.
+
+Importing this module is cheap (no NLTK, no torch): the stages load when a command runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def add_caption_options(p, *, n_default=None) -> None:
+    """Options shared by `describe` and `sample --captions`."""
+    if n_default is None:
+        p.add_argument("--captions", type=int, default=0, metavar="N",
+                       help="also write N captions per scene (scene_NNNNNN.captions.json; needs -o)")
+    else:
+        p.add_argument("-n", "--count", type=int, default=n_default, help=f"captions (default {n_default})")
+    p.add_argument("--no-synonyms", action="store_true", help="templates only: no synonym substitution")
+    p.add_argument("--no-filter", action="store_true", help="keep synonyms without the similarity filter")
+    p.add_argument("--threshold", type=float, default=None, help="similarity threshold (default 0.85)")
+    p.add_argument("--conceptnet", metavar="FILE", help="local ConceptNet assertions file (extra synonyms)")
+    p.add_argument("--paraphraser", action="append", default=[], metavar="LANG=FWD,BACK",
+                   help="back-translate through local models (repeatable, one per pivot language)")
+
+
+def config_from_args(args, n: int):
+    from . import CaptionConfig
+    from .filter import DEFAULT_THRESHOLD
+    return CaptionConfig(n=n, synonyms=not args.no_synonyms, filter=not args.no_filter,
+                         threshold=DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
+                         conceptnet=args.conceptnet, paraphrasers=tuple(args.paraphraser))
+
+
+def add_commands(sub) -> None:
+    d = sub.add_parser("describe", help="print captions of one scene file")
+    d.add_argument("scene", help="scene_NNNNNN.json")
+    d.add_argument("--ir", help="grammar or IR to use instead of the one the scene names")
+    d.add_argument("-I", "--include", action="append", default=[], metavar="DIR")
+    d.add_argument("--json", action="store_true", help="print the full captions.json record")
+    add_caption_options(d, n_default=8)
+    v = sub.add_parser("vocab", help="build a noun lexicon for Thingi10K meshes from its names and tags")
+    v.add_argument("--metadata", help="directory with contextual_data.csv, tag_data.csv, input_summary.csv "
+                                      "(default: the shared Thingi10K metadata)")
+    v.add_argument("-o", "--output", help=".tpa lexicon file to write (default: stdout)")
+    v.add_argument("--limit", type=int, default=None, help="only the first N meshes (by file id)")
+    v.add_argument("--max-nouns", type=int, default=3, help="nouns kept per mesh (default 3)")
+
+
+def cmd_describe(args) -> int:
+    from ..batch import _replay_program
+    from ..scene import read_scene
+    from . import Captioner, caption_rng, captions_document
+    path = Path(args.scene)
+    scene = read_scene(path)
+    prog = _replay_program(scene, path, args.ir, args.include)
+    config = config_from_args(args, args.count)
+    caps = Captioner(prog.ir, config=config).describe(scene, rng=caption_rng(scene))
+    if args.json:
+        json.dump(captions_document(scene, caps, config=config, ir_hash=prog.hash), sys.stdout, indent=1,
+                  ensure_ascii=False)
+        sys.stdout.write("\n")
+    else:
+        for c in caps:
+            print(c["text"])
+    return 0
+
+
+def cmd_vocab(args) -> int:
+    from .vocab import build_vocabulary, default_metadata_dir, write_lexicon
+    meta = Path(args.metadata) if args.metadata else default_metadata_dir()
+    vocab = build_vocabulary(meta, limit=args.limit, max_nouns=args.max_nouns)
+    text = write_lexicon(vocab, source=str(meta))
+    if args.output:
+        from ..scene import write_atomic
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(Path(args.output), text)
+        nouns = {w for ws in vocab.values() for w in ws}
+        print(f"{args.output}: {len(vocab)} meshes, {len(nouns)} distinct nouns", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+# ---- per-scene captions inside `tpadsl sample` workers ----------------------------------------
+_CAPTIONERS: dict = {}
+
+
+def captions_filename(index: int) -> str:
+    return f"scene_{index:06d}.captions.json"
+
+
+def write_scene_captions(ir: dict, ir_hash: str, config, scene: dict, out: Path) -> None:
+    """Write `scene_NNNNNN.captions.json` beside the scene file."""
+    from ..scene import write_atomic
+    from . import Captioner, caption_rng, captions_document
+    cap = _CAPTIONERS.get(ir_hash)
+    if cap is None:
+        cap = _CAPTIONERS[ir_hash] = Captioner(ir, config=config)
+    caps = cap.describe(scene, rng=caption_rng(scene))
+    doc = captions_document(scene, caps, config=config, ir_hash=ir_hash)
+    write_atomic(out / captions_filename(scene["index"]), json.dumps(doc, indent=1, ensure_ascii=False) + "\n")

@@ -1,0 +1,192 @@
+"""The language model of a scene (paper §3.6), built only from the compiled grammar's lexicon.
+
+A :class:`Lexicon` reads ``ir["lexicon"]`` once; :meth:`Lexicon.scene_model` turns one scene file
+into a :class:`SceneModel`: a noun phrase per object (noun from the shape feature or a mesh id,
+adjective and clause-only complement descriptors), the dynamic model's verb with its auxiliaries
+(adverbs) and roles, the relation, and the environment's global prepositions. Nothing here knows a
+feature, model or word by name: a feature or dynamic model added in `.tpa` is described as soon
+as its lexicon entry exists.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..errors import TpaError
+
+
+class CaptionError(TpaError):
+    """A scene or lexicon cannot be captioned (missing words, a scene from another grammar...)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Word:
+    """One verbalisable label: its alternative words (first preferred) and what it grounds to."""
+
+    kind: str                # noun | adjective | adverb | complement | preposition | verb | relation
+    words: tuple[str, ...]
+    ref: dict                # {"object": id, "feature": key, "label": L} or {"dynamic": M} / {"relation": R}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NounPhrase:
+    """An object: its noun and its descriptors (adjectives may go before the noun or in a clause;
+    complements only in the clause)."""
+
+    object: str
+    noun: Word
+    adjectives: tuple[Word, ...]
+    complements: tuple[Word, ...]
+    adverbs: tuple[Word, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SceneModel:
+    """Everything the realiser may say about one scene."""
+
+    objects: dict            # object id -> NounPhrase
+    verb: Word | None
+    subject: str | None      # object ids
+    objects_of_verb: tuple[str, ...]
+    relation: Word | None
+    relation_objects: tuple[str, ...]
+    prepositions: tuple[Word, ...]
+    bystanders: tuple[str, ...]
+    notes: tuple[str, ...] = field(default=())
+
+
+class Lexicon:
+    """The lexicon of a compiled program (``Program.ir`` or its JSON dict)."""
+
+    def __init__(self, ir: dict):
+        lex = ir.get("lexicon") or {}
+        self.ir = ir
+        self.features = [dict(f) for f in lex.get("features", [])]
+        self.verbs = {k: tuple(v) for k, v in (lex.get("verbs") or {}).items()}
+        self.relations = {k: tuple(v) for k, v in (lex.get("relations") or {}).items()}
+        self.meshes = {k: tuple(v) for k, v in (lex.get("meshes") or {}).items()}
+        self.silent = {(s["node"], s["feature"]) for s in lex.get("silent", [])}
+        self._by_node: dict[str, dict[str, dict]] = {}
+        for f in self.features:
+            self._by_node.setdefault(f["node"], {})[f["feature"]] = f
+        self._chain_cache: dict[str, list[str]] = {}
+
+    # ---- lookup ---------------------------------------------------------------------------------
+    def _chain(self, symbol: str) -> list[str]:
+        """The node and its ancestors, nearest first (lexicon entries are inherited)."""
+        if symbol not in self._chain_cache:
+            chain, seen, nodes = [], set(), self.ir.get("nodes", {})
+            s = symbol
+            while s and s not in seen and s in nodes:
+                chain.append(s)
+                seen.add(s)
+                s = nodes[s].get("parent")
+            if not chain:
+                chain = [symbol]
+            self._chain_cache[symbol] = chain
+        return self._chain_cache[symbol]
+
+    def entry(self, symbol: str, feature: str) -> dict | None:
+        """The lexicon entry for a feature of a node (or of an ancestor), or None."""
+        for s in self._chain(symbol):
+            e = self._by_node.get(s, {}).get(feature)
+            if e is not None:
+                return e
+            if (s, feature) in self.silent:
+                return None
+        return None
+
+    def model_roles(self, model: str) -> list[str]:
+        """The roles a dynamic model declares itself (the first is the subject); relation blocks
+        add more."""
+        d = (self.ir.get("dynamics") or {}).get(model)
+        if not d:
+            return []
+        return [r["name"] for r in d.get("block", {}).get("roles", [])]
+
+    # ---- the scene model ------------------------------------------------------------------------
+    def scene_model(self, scene: dict) -> SceneModel:
+        """Assign the scene's features to language components (paper §3.6)."""
+        if not isinstance(scene, dict) or scene.get("format") != "tpadsl.scene":
+            raise CaptionError("not a tpadsl scene file")
+        nodes = {n["id"]: n for n in _walk(scene.get("tree") or {}) if "attributes" in n}
+        notes: list[str] = []
+        objects = {}
+        for obj in scene.get("objects", []):
+            node = nodes.get(obj["id"])
+            if node is None:
+                raise CaptionError(f"scene object {obj['id']!r} is missing from the scene tree")
+            objects[obj["id"]] = self._noun_phrase(node, notes)
+        preps = []
+        env_id = scene.get("environment")
+        for nid in (env_id, scene.get("render")):
+            if nid and nid in nodes:
+                for w in self._words_of(nodes[nid]):
+                    if w.kind == "preposition":
+                        preps.append(w)
+        dyn = scene.get("dynamic") or {}
+        model = dyn.get("model")
+        roles = dict(dyn.get("roles") or {})
+        verb = subject = relation = None
+        objs: tuple[str, ...] = ()
+        rel_objs: tuple[str, ...] = ()
+        if model:
+            words = self.verbs.get(model)
+            if not words:
+                raise CaptionError(f"dynamic model {model} has no verb in the lexicon: add `verb {model} \"...\"`")
+            verb = Word(kind="verb", words=words, ref={"dynamic": model, "variants": list(dyn.get("variants") or [])})
+            declared = [r for r in self.model_roles(model) if r in roles] or list(roles)[:1]
+            subject = roles[declared[0]] if declared else None
+            objs = tuple(roles[r] for r in declared[1:])
+            rel_objs = tuple(v for r, v in roles.items() if r not in declared)
+            rel = dyn.get("relation")
+            if rel:
+                rwords = self.relations.get(rel)
+                if rwords:
+                    relation = Word(kind="relation", words=rwords, ref={"relation": rel, "dynamic": model})
+                else:
+                    notes.append(f"relation {rel!r} has no words in the lexicon: not verbalised")
+        in_roles = set(roles.values())
+        bystanders = tuple(o for o in objects if o not in in_roles)
+        return SceneModel(objects=objects, verb=verb, subject=subject, objects_of_verb=objs, relation=relation,
+                          relation_objects=rel_objs, prepositions=tuple(preps), bystanders=bystanders,
+                          notes=tuple(notes))
+
+    def _words_of(self, node: dict):
+        for attr, feats in node.get("attributes", {}).items():
+            for name, fv in feats.items():
+                key = f"{attr}.{name}"
+                e = self.entry(node["symbol"], key)
+                if e is None:
+                    continue
+                label = fv.get("label")
+                words = e["words"].get(label)
+                ref = {"object": node["id"], "feature": key, "label": label}
+                if not words and e["kind"] == "noun" and isinstance(fv.get("value"), str):
+                    words = self.meshes.get(fv["value"])
+                    ref["mesh"] = fv["value"]
+                if words:
+                    yield Word(kind=e["kind"], words=tuple(words), ref=ref)
+
+    def _noun_phrase(self, node: dict, notes: list) -> NounPhrase:
+        noun, adjs, comps, advs = None, [], [], []
+        for w in self._words_of(node):
+            if w.kind == "noun":
+                noun = noun or w
+            elif w.kind == "adjective":
+                adjs.append(w)
+            elif w.kind == "complement":
+                comps.append(w)
+            elif w.kind == "adverb":
+                advs.append(w)
+        if noun is None:
+            notes.append(f"{node['id']}: no noun in the lexicon for its shape: called 'object'")
+            noun = Word(kind="noun", words=("object",), ref={"object": node["id"], "feature": None, "label": None})
+        return NounPhrase(object=node["id"], noun=noun, adjectives=tuple(adjs), complements=tuple(comps),
+                          adverbs=tuple(advs))
+
+
+def _walk(node: dict):
+    yield node
+    for c in node.get("children", []):
+        yield from _walk(c)
