@@ -71,8 +71,8 @@ class SimulatorFakeRest(Simulator):
 
 class SimulatorFakeNeeds(Simulator):
     name = "fake-needs"
-    family = "mpm"
-    capabilities = frozenset({"mpm", "cuda"})
+    family = "sph"
+    capabilities = frozenset({"sph", "cuda"})
     requires = ("tpadsl_no_such_module", "numpy")
     install_names = {"tpadsl_no_such_module": "tpadsl-no-such-dist"}
 
@@ -243,7 +243,7 @@ def test_find_simulator_by_family(fake_dist):
     sim = find_simulator("ipc", capabilities={"cpu"}, n_frames=2)
     assert sim.name == "fake-rest" and sim.n_frames == 2
     with pytest.raises(BackendUnavailableError, match="install tpadsl-no-such-dist"):
-        find_simulator("mpm")
+        find_simulator("sph")
     with pytest.raises(BackendNotFoundError, match="no simulator of family 'ipc' with cuda"):
         find_simulator("ipc", capabilities={"cuda"})
     with pytest.raises(BackendNotFoundError) as info:

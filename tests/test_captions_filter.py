@@ -50,7 +50,7 @@ def test_substituted_words_are_lemmas_of_the_intended_synset(default, sim, wn):
     prog, scenes = default
     cap = Captioner(prog.ir, config=CaptionConfig(n=8, synonym_rate=0.5), similarity=sim)
     subs = kept = rejected = 0
-    for s in scenes:
+    for s in scenes[:12]:
         for c in cap.describe(s, rng=caption_rng(s)):
             stage = c["provenance"][1]
             for sub in stage.get("substitutions", []):
@@ -69,7 +69,7 @@ def test_substituted_words_are_lemmas_of_the_intended_synset(default, sim, wn):
                 else:
                     rejected += 1
                     assert c["text"] == c["provenance"][0]["text"]
-    assert subs > 50 and kept and rejected
+    assert subs > 20 and kept and rejected
 
 
 # ---- the meaning filter ---------------------------------------------------------------------

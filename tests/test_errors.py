@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from tpadsl import cli
-from tpadsl.compile import compile_file
+from tpadsl.compile import compile_file, compile_source
 from tpadsl.errors import (TpaCycleError, TpaError, TpaErrorGroup, TpaNameError, TpaSyntaxError, TpaTypeError,
                            TpaUnsatisfiableError)
 
@@ -101,6 +101,17 @@ def test_group_reports_several_errors_in_source_order(monkeypatch, tmp_path):
     assert lines == sorted(lines) and len(lines) == 2
     assert "unknown function 'unifrom'" in err.errors[0].message
     assert "unknown constraint kind 'less_eqq'" in err.errors[1].message
+
+
+def test_render_quotes_the_compiled_text_not_the_file_on_disk(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    rel = "tests/errors/unknown_symbol.tpa"
+    text = (ROOT / rel).read_text(encoding="utf-8").replace("-> Bal+", "->   Bal+")  # edited in memory only
+    with pytest.raises(TpaError) as info:
+        compile_source(text, filename=rel)
+    rendered = info.value.render()
+    assert f"{rel}:3:23: error: unknown symbol 'Bal'" in rendered
+    assert "    production Scene ->   Bal+ [1..2]\n" + " " * (4 + 22) + "^~~" in rendered
 
 
 # ---- the command line ---------------------------------------------------------------------------

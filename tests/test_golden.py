@@ -109,3 +109,16 @@ def test_tpa_net_hash_is_the_same_in_other_processes(monkeypatch):
     assert len(hashes) == 1
     monkeypatch.chdir(ROOT)
     assert hashes == {compile_file(TPA_NET).hash}
+
+
+def test_the_importing_file_declarations_win(tmp_path):
+    """``start`` / ``domain`` / ``grammar`` of the importing file win, before or after the import."""
+    (tmp_path / "lib.tpa").write_text('grammar lib\nstart Lib\ndomain [0, 0, 0] .. [5, 5, 5]\n'
+                                      "production Lib -> Ball\n", encoding="utf-8")
+    main = (GOLDEN / "recursive.tpa").read_text(encoding="utf-8")
+    main = main.replace("start Scene", 'start Scene\nimport "lib.tpa"')  # the import comes after
+    main = main.replace("production Scene -> Tower ⊕ Ball ⊕ Extras", "production Scene -> Tower ⊕ Ball ⊕ Extras ⊕ Lib")
+    (tmp_path / "main.tpa").write_text(main, encoding="utf-8")
+    ir = compile_file(tmp_path / "main.tpa").ir
+    assert ir["start"] == "Scene" and ir["grammar"]["name"] == "recursive"
+    assert ir["domain"] == {"min": [0.0, 0.0, 0.0], "max": [5.0, 5.0, 5.0]}  # only the library has one

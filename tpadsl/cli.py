@@ -57,11 +57,12 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render scenes to multi-view videos and ground truth (Blender)")
     r.add_argument("scene_dir", metavar="SCENE_DIR",
                    help="scene file, directory with scene.json, or directory of scene_*.json files")
-    r.add_argument("--views", type=int, default=4, help="camera views on a ring (default 4)")
-    r.add_argument("--engine", choices=["cycles", "workbench", "eevee"], default="cycles",
+    r.add_argument("--views", type=int, default=None, help="camera views on a ring (default: the grammar's, else 4)")
+    r.add_argument("--engine", choices=["cycles", "workbench", "eevee"], default=None,
                    help="cycles (default, denoised) or a fast preview engine")
-    r.add_argument("--resolution", type=int, default=256, help="square image size in pixels (default 256)")
-    r.add_argument("--samples", type=int, default=None, help="samples per pixel (default 8)")
+    r.add_argument("--resolution", type=int, default=None,
+                   help="square image size in pixels (default: the grammar's, else 256)")
+    r.add_argument("--samples", type=int, default=None, help="samples per pixel (default 6)")
     r.add_argument("--frames", default=None, metavar="START:STOP[:STEP]", help="simulated frames to render (default all)")
     r.add_argument("--device", default="cpu", help="cpu (default) or cuda[:N]")
     r.add_argument("-o", "--output", default=None, help="output root (default: <scene dir>/render)")
@@ -85,7 +86,7 @@ def main(argv=None) -> int:
     try:
         return _COMMANDS[args.command](args)
     except TpaError as e:
-        print(e.render(getattr(e, "_sources", None)), file=sys.stderr)
+        print(e.render(), file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
@@ -197,6 +198,8 @@ def _cmd_render(args) -> int:
     frames = None
     if args.frames:
         try:
+            if ":" not in args.frames:
+                raise ValueError(args.frames)
             frames = slice(*[int(x) if x else None for x in args.frames.split(":")])
         except (TypeError, ValueError):
             print(f"tpadsl render: --frames must be START:STOP[:STEP], got {args.frames!r}", file=sys.stderr)
@@ -205,8 +208,9 @@ def _cmd_render(args) -> int:
     if args.samples is not None:
         options["samples"] = args.samples
     renderer = load_backend("blender", **options)
-    return renderer.render_path(args.scene_dir, views=args.views, resolution=(args.resolution, args.resolution),
-                                device=args.device, output=args.output)
+    size = None if args.resolution is None else (args.resolution, args.resolution)
+    return renderer.render_path(args.scene_dir, views=args.views, resolution=size, device=args.device,
+                                output=args.output)
 
 
 _COMMANDS.update(render=_cmd_render)

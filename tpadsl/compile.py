@@ -106,7 +106,10 @@ def compile_file(path, *, search_path=None) -> Program:
     """Compile a .tpa file (and what it imports)."""
     sink = ErrorSink()
     loader = Loader(search_path=search_path, sink=sink)
-    loader.load_file(path)
+    try:
+        loader.load_file(path)
+    except TpaError as e:
+        raise _with_sources(e, loader.defs.sources)
     return _compile(loader.defs, sink)
 
 
@@ -114,8 +117,18 @@ def compile_source(text: str, *, filename: str = "<string>", search_path=None) -
     """Compile .tpa source text."""
     sink = ErrorSink()
     loader = Loader(search_path=search_path, sink=sink)
-    loader.load_text(text, filename=filename)
+    try:
+        loader.load_text(text, filename=filename)
+    except TpaError as e:
+        raise _with_sources(e, loader.defs.sources)
     return _compile(loader.defs, sink)
+
+
+def _with_sources(e: TpaError, sources: dict) -> TpaError:
+    """Attach the compiled texts, so that ``render()`` quotes them rather than what is on disk now."""
+    for part in [e] + list(getattr(e, "errors", ())):
+        part.sources = dict(sources)
+    return e
 
 
 def _compile(defs: Definitions, sink: ErrorSink) -> Program:
@@ -125,7 +138,10 @@ def _compile(defs: Definitions, sink: ErrorSink) -> Program:
     except TpaError as e:
         sink.add(e)
         ir = None
-    sink.raise_if_any()
+    try:
+        sink.raise_if_any()
+    except TpaError as e:
+        raise _with_sources(e, defs.sources)
     ir["hash"] = ir_hash(ir)
     return Program(ir=ir, hash=ir["hash"], sources=dict(defs.sources))
 
@@ -547,6 +563,8 @@ class _Compiler:
                 self.sink.add(TpaNameError(f"unknown start symbol '{st.symbol}'", st.symbol.span,
                                            hint=did_you_mean(str(st.symbol), list(d.productions) + list(self.nodes))))
                 self.symbols_complete = False
+                for key, df in d.productions.items():  # still report the productions' own errors
+                    self._production_ir(key, df)
                 return None, {}, {}
         elif d.productions:
             start = next(iter(d.productions))

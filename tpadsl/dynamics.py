@@ -119,8 +119,7 @@ class _DynamicCompiler:
                                                hint="rename the let"))
                     continue
                 inner = {k: v for k, v in scope_lets.items() if k != it.name}
-                if (it.name not in roles and it.name not in self.c.const_scope(self.df.prefix)
-                        and _mentions(it.expr, it.name)):
+                if it.name not in self.c.const_scope(self.df.prefix) and _mentions(it.expr, it.name):
                     # Lets are looked up by name when sampled, so this one would call itself.
                     self.sink.add(TpaCycleError(f"let '{it.name}' is defined in terms of itself", it.span,
                                                 hint="a let cannot refer to the let it shadows: rename one"

@@ -24,6 +24,7 @@ class TpaError(Exception):
         self.message = message
         self.span = span
         self.hint = hint
+        self.sources: dict[str, str] = {}  # file -> text it was compiled from, to quote in render()
 
     def __str__(self) -> str:
         where = f"{self.span}: " if self.span else ""
@@ -34,7 +35,9 @@ class TpaError(Exception):
         """``file:line:col: error: message``, then the source line and a caret."""
         lines = [str(self)]
         span = self.span
-        text = (sources or {}).get(span.file) if span else None
+        text = None
+        if span:
+            text = (sources or {}).get(span.file, self.sources.get(span.file))
         if span and text is None and span.file and not span.file.startswith("<"):
             try:
                 with open(span.file, encoding="utf-8") as fh:
@@ -98,7 +101,7 @@ class TpaErrorGroup(TpaError):
         return "\n".join(str(e) for e in self.errors)
 
     def render(self, sources: dict[str, str] | None = None) -> str:
-        body = "\n".join(e.render(sources) for e in self.errors)
+        body = "\n".join(e.render({**self.sources, **(sources or {})}) for e in self.errors)
         n = len(self.errors)
         return f"{body}\n{n} error{'s' if n != 1 else ''} found"
 

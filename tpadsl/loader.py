@@ -69,8 +69,8 @@ class Loader:
         self.load_text(text, filename=display or str(path), real_path=p.resolve())
 
     def load_text(self, text: str, *, filename: str, real_path: Path | None = None, prefix: str = "") -> None:
+        self.defs.sources[filename] = text  # before parsing: a syntax error quotes it too
         module = parse(text, filename=filename)
-        self.defs.sources[filename] = text
         if filename not in self.defs.files:
             self.defs.files.append(filename)
         if real_path is not None:

@@ -33,7 +33,7 @@ def tool_versions() -> dict[str, str]:
     from .. import __version__
     from . import shapes
     out = {"tpadsl": __version__, "tpadsl.assets": "1", "generator": str(shapes.GENERATOR_VERSION)}
-    for dist in ("pytetwild", "warp-lang", "trimesh"):
+    for dist in ("pytetwild", "warp-lang", "trimesh", "fast-simplification"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

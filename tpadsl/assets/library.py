@@ -288,15 +288,28 @@ class Thingi10K:
             raise UnknownShapeError(f"'{shape_id}': Thingi10K file {fid} is not in the local cache {self.cache_dir}",
                                     hint="run thingi10k.init(cache_dir=...) on a machine with network access")
         try:
-            import thingi10k
-        except ImportError as exc:
-            raise AssetError("Thingi10K meshes need the 'thingi10k' package: pip install thingi10k") from exc
-        try:
-            v, f = thingi10k.load_file(str(path))
-        except (ValueError, FileNotFoundError) as exc:
+            v, f = _thingi_load(path)
+        except (ValueError, FileNotFoundError, OSError, KeyError) as exc:
             raise MeshLoadError(f"{path}: cannot load Thingi10K mesh: {exc}") from exc
         mesh = clean_mesh(_to_trimesh(v, f, str(path)), str(path))
         return _source(shape_id, mesh, str(path), up="z", **self._metadata().get(fid, {}))
+
+
+def _thingi_load(path: Path):
+    """``(vertices, facets)`` of a Thingi10K file through ``thingi10k.load_file``. Where the package
+    cannot be imported (its ``datasets``/``pyarrow`` stack needs a numpy this environment may not
+    have), the same formats are read directly: ``.npz`` with numpy, raw files with trimesh."""
+    try:
+        import thingi10k
+    except ImportError:
+        thingi10k = None
+    if thingi10k is not None:
+        return thingi10k.load_file(str(path))
+    if path.suffix == ".npz":
+        with np.load(path) as z:
+            return np.asarray(z["vertices"], dtype=np.float64), np.asarray(z["facets"], dtype=np.int32)
+    m = load_mesh_file(path)
+    return m.vertices, m.faces
 
 
 def _csv_rows(path: Path):

@@ -33,6 +33,7 @@ class TetQuality:
     optimize: bool = True
     stop_energy: float = 10.0
     num_opt_iter: int = 80
+    max_faces: int = 20000     # denser inputs are first decimated (quadric error) to this many triangles
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -42,7 +43,7 @@ class TetQuality:
 # finer meshes, so that the absolute edge length stays within about 1-2 cm. "coarse" is for tests
 # and previews.
 QUALITY: dict[str, TetQuality] = {
-    "coarse": TetQuality(edge_length_fac=0.12, epsilon=2e-3, optimize=False),
+    "coarse": TetQuality(edge_length_fac=0.12, epsilon=2e-3, optimize=False, max_faces=8000),
     "Small": TetQuality(edge_length_fac=0.08),
     "Medium": TetQuality(edge_length_fac=0.065),
     "Large": TetQuality(edge_length_fac=0.05),
@@ -102,6 +103,25 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(faces[counts[inv.reshape(-1)] == 1], dtype=np.int32)
 
 
+def decimate(vertices, faces, max_faces: int):
+    """The surface with at most ``max_faces`` triangles (quadric decimation, fast-simplification).
+
+    fTetWild's running time grows quickly with the input's triangle count (the 70k-triangle
+    Stanford bunny takes minutes), while its envelope (``epsilon``) already allows the surface
+    to move; decimating first keeps the result within the same tolerance in a fraction of the time.
+    """
+    faces = np.asarray(faces)
+    if max_faces <= 0 or len(faces) <= max_faces:
+        return vertices, faces
+    try:
+        import fast_simplification
+    except ImportError:
+        return vertices, faces
+    v, f = fast_simplification.simplify(np.asarray(vertices, dtype=np.float64), faces.astype(np.int32),
+                                        target_reduction=1.0 - max_faces / len(faces))
+    return v, f
+
+
 def tetrahedralize(vertices, faces, quality: TetQuality, *, name: str = "<mesh>") -> TetMesh:
     """Run fTetWild on a triangle surface; ``name`` appears in errors."""
     global _CALLS
@@ -109,6 +129,7 @@ def tetrahedralize(vertices, faces, quality: TetQuality, *, name: str = "<mesh>"
         import pytetwild
     except ImportError as exc:
         raise AssetToolError("tetrahedral meshes need fTetWild: pip install pytetwild pyvista") from exc
+    vertices, faces = decimate(vertices, faces, quality.max_faces)
     _CALLS += 1
     try:
         v, t = pytetwild.tetrahedralize(

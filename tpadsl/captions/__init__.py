@@ -110,16 +110,16 @@ class Captioner:
 
     # ---- captioning ------------------------------------------------------------------------------
     def templates(self, scene: dict, *, rng: np.random.Generator, n: int | None = None) -> list:
-        """Up to n distinct sentence templates of a scene."""
+        """Up to n distinct sentence templates of a scene: (template, text, spans)."""
         n = n or self.config.n
         realiser = Realiser(self.lexicon.scene_model(scene), patient_verbs=self.patient_verbs)
         out, seen = [], set()
         for _ in range(n * self.config.attempts_per_caption):
             t = realiser.sample(rng)
-            text, _ = render(t.pieces)
+            text, spans = render(t.pieces)
             if text not in seen:
                 seen.add(text)
-                out.append(t)
+                out.append((t, text, spans))
                 if len(out) == n:
                     break
         return out
@@ -134,8 +134,7 @@ class Captioner:
         for scene, rng in zip(scenes, rngs):
             t_rng, s_rng = rng.spawn(2)
             recs = []
-            for t in self.templates(scene, rng=t_rng, n=n):
-                text, spans = render(t.pieces)
+            for t, text, spans in self.templates(scene, rng=t_rng, n=n):
                 rec = {"text": text, "spans": spans, "structure": t.structure, "tense": t.tense, "voice": t.voice,
                        "similarity": None, "provenance": [{"stage": "template", "text": text}]}
                 sub = self.substituter

@@ -11,6 +11,7 @@ and numbers inflect's.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,6 +66,7 @@ def _inflect_engine():
     return _ENGINE
 
 
+@functools.lru_cache(maxsize=65536)
 def inflect_word(lemma: str, form: str | None) -> str:
     """Inflect a (possibly multi-word) lemma: the head is the last word of a noun, the first of a verb."""
     if not form or form in ("NN", "VB", "JJ", "RB"):
@@ -81,7 +83,12 @@ def inflect_word(lemma: str, form: str | None) -> str:
 
 def indefinite_article(phrase: str) -> str:
     """'a' or 'an' for the phrase that follows (inflect's rules: "an hour", "a unicorn")."""
-    return _inflect_engine().a(phrase).split(" ", 1)[0]
+    return _article_of_word(phrase.split(" ", 1)[0])
+
+
+@functools.lru_cache(maxsize=65536)
+def _article_of_word(word: str) -> str:
+    return _inflect_engine().a(word).split(" ", 1)[0]
 
 
 # ---- rendering ---------------------------------------------------------------------------------
@@ -122,17 +129,32 @@ def render(pieces: list) -> tuple[str, list]:
 
 
 # ---- sampling ----------------------------------------------------------------------------------
+def _weighted(rng: np.random.Generator, weights) -> int:
+    """An index drawn with the given (unnormalised) weights; one uniform draw (numpy's
+    ``choice(p=...)`` costs ~30 us a call, which dominated template sampling)."""
+    u = rng.random() * sum(weights)
+    acc = 0.0
+    for i, w in enumerate(weights):
+        acc += w
+        if u < acc:
+            return i
+    return len(weights) - 1
+
+
 def _size(rng: np.random.Generator, probs, limit: int) -> int:
-    probs = np.asarray(probs[: limit + 1], dtype=float)
-    return int(rng.choice(len(probs), p=probs / probs.sum()))
+    return _weighted(rng, probs[: limit + 1])
+
+
+def _subset(rng: np.random.Generator, n: int, k: int) -> list:
+    """k distinct indices of range(n), sorted."""
+    return sorted(int(i) for i in rng.permutation(n)[:k]) if k else []
 
 
 def _pick_word(rng: np.random.Generator, w: Word) -> str:
     """A word of a label; the first (preferred) one twice as likely as each other."""
     if len(w.words) == 1:
         return w.words[0]
-    p = np.array([2.0] + [1.0] * (len(w.words) - 1))
-    return w.words[int(rng.choice(len(w.words), p=p / p.sum()))]
+    return w.words[_weighted(rng, (2.0,) + (1.0,) * (len(w.words) - 1))]
 
 
 def _join(items: list, conj: str = "and") -> list:
@@ -182,7 +204,7 @@ class Realiser:
         pre = sorted(order[:n_pre])                        # lexicon order before the noun
         rest = [adjs[i] for i in sorted(order[n_pre:])] + list(np_.complements)
         n_post = _size(rng, _POST_SIZES, len(rest)) if clause else 0
-        post_idx = sorted(rng.choice(len(rest), size=n_post, replace=False)) if n_post else []
+        post_idx = _subset(rng, len(rest), n_post)
         if definite is None:
             definite = rng.random() < 0.3
         out = [Piece(text="", article="def" if definite else "indef", mention=m)]
@@ -226,7 +248,7 @@ class Realiser:
             return []
         advs = list(self.sm.objects[self.sm.subject].adverbs)
         n = _size(rng, _ADV_SIZES, len(advs))
-        idx = sorted(rng.choice(len(advs), size=n, replace=False)) if n else []
+        idx = _subset(rng, len(advs), n)
         return [_word_piece(rng, advs[i]) for i in idx]
 
     def prepositions(self, rng) -> list:
@@ -234,7 +256,7 @@ class Realiser:
         n = _size(rng, _PREP_SIZES, len(preps))
         if n == 0 and preps:
             n = 1
-        idx = sorted(rng.choice(len(preps), size=n, replace=False)) if n else []
+        idx = _subset(rng, len(preps), n)
         return _join([[_word_piece(rng, preps[i])] for i in idx])
 
     def structures(self) -> list:
@@ -255,8 +277,7 @@ class Realiser:
         structs = self.structures()
         if not structs:
             return self._bystanders_only(rng, tense)
-        w = np.array([_STRUCT_W[s] for s in structs])
-        structure = structs[int(rng.choice(len(structs), p=w / w.sum()))]
+        structure = structs[_weighted(rng, [_STRUCT_W[s] for s in structs])]
         passive = structure.startswith("OVS")
         word = _pick_word(rng, sm.verb)
         patient = not sm.objects_of_verb and word in self.patient_verbs

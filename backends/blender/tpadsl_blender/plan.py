@@ -49,7 +49,7 @@ class RenderSettings:
     cores), ``timeout_s`` [s] per scene."""
 
     resolution: tuple[int, int] = (256, 256)
-    samples: int = 8
+    samples: int = 6
     engine: str = "cycles"
     denoise: bool = True
     passes: tuple[str, ...] = PASSES
@@ -120,7 +120,9 @@ def _vec3(value: Any, what: str) -> list[float]:
 
 
 def scene_looks(scene: Mapping[str, Any]) -> dict[str, Any]:
-    """Background, boundary and per-object appearance read from a scene dict."""
+    """Background, boundary and per-object appearance read from a scene dict, and optional
+    render settings a grammar may give its Render node in an ``Output`` attribute (features
+    ``views``, ``resolution``, ``samples``, ``engine``)."""
     try:
         tree, objects, domain = scene["tree"], scene["objects"], scene["domain"]
     except (KeyError, TypeError):
@@ -161,7 +163,17 @@ def scene_looks(scene: Mapping[str, Any]) -> dict[str, Any]:
             "material": material,
             "look": LOOKS.get(material, "plastic"),
         })
+    output = {}
+    for key, kind in (("views", int), ("resolution", int), ("samples", int), ("engine", str)):
+        value = _feature(render, "Output", key, None)
+        if value is not None:
+            try:
+                output[key] = kind(value)
+            except (TypeError, ValueError):
+                raise RenderError(f"Render.Output.{key}: expected {kind.__name__}, got "
+                                  f"{value!r}") from None
     return {
+        "output": output,
         "light": light, "light_label": _label(render, "Background", "light"),
         "texture": texture, "camera": camera,
         "viewpoint": _feature(render, "Camera", "viewpoint", None),

@@ -94,12 +94,16 @@ class RendererBlender(Renderer):
     requires = ("bpy", "OpenEXR", "av")
     install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
 
-    def __init__(self, *, engine: str = "cycles", samples: int = 8, denoise: bool = True,
+    def __init__(self, *, engine: str | None = None, samples: int | None = None,
+                 denoise: bool = True,
                  framing: str = "fit", fov_x: float | None = None,
                  frames: Sequence[int] | None = None, threads: int = 0,
                  timeout_s: float = 3600.0, overwrite: bool = False, keep_work: bool = False):
         base = RenderSettings()
-        self.settings = replace(base, engine=engine, samples=samples, denoise=denoise,
+        self.explicit = {k for k, v in (("engine", engine), ("samples", samples)) if v is not None}
+        self.settings = replace(base, engine=engine or base.engine,
+                                samples=base.samples if samples is None else samples,
+                                denoise=denoise,
                                 framing=framing, fov_x=base.fov_x if fov_x is None else fov_x,
                                 frames=frames if frames is None or isinstance(frames, slice)
                                 else tuple(int(f) for f in frames),
@@ -114,11 +118,14 @@ class RendererBlender(Renderer):
     def plan(self, scene: Mapping[str, Any], sim: SimResult, *, views: int,
              passes: Sequence[str], resolution: tuple[int, int], device: str) -> dict[str, Any]:
         """The worker's job (JSON-ready): settings, looks, cameras and frames."""
-        s = replace(self.settings, resolution=tuple(resolution), passes=tuple(passes))
+        looks = scene_looks(scene)
+        from_grammar = {k: v for k, v in looks["output"].items()
+                        if k in ("engine", "samples") and k not in self.explicit}
+        s = replace(self.settings, resolution=tuple(resolution), passes=tuple(passes),
+                    **from_grammar)
         s.check()
         if not isinstance(views, int) or views < 1:
             raise RenderError(f"views must be an integer >= 1, got {views!r}")
-        looks = scene_looks(scene)
         by_id = {o["id"]: o for o in looks["objects"]}
         objects, extra = [], len(looks["objects"])
         for so in sim.objects:
@@ -265,8 +272,8 @@ class RendererBlender(Renderer):
         }
 
     # -- scene directories (the `tpadsl render` command) --
-    def render_path(self, path: str | os.PathLike[str], *, views: int = 4,
-                    resolution: tuple[int, int] = (256, 256), device: str = "cpu",
+    def render_path(self, path: str | os.PathLike[str], *, views: int | None = None,
+                    resolution: tuple[int, int] | None = None, device: str = "cpu",
                     output: str | os.PathLike[str] | None = None,
                     passes: Sequence[str] = PASSES, log=None) -> int:
         """Render every scene under ``path`` and return an exit code (0 ok, 1 some failed).
@@ -275,8 +282,9 @@ class RendererBlender(Renderer):
         ``<dir>/sim``), or a directory of ``scene_*.json`` files from ``tpadsl sample`` (scene
         ``X.json`` uses ``<dir>/X/sim``). A scene without a simulation result gets a kinematic
         one (ballistic rigid motion, see :mod:`tpadsl_blender.kinematic`), said on ``log``.
-        Renders go to ``<scene dir>/render`` or ``<output>/<scene name>``. A scene that fails
-        is reported and the others still render.
+        Renders go to ``<scene dir>/render`` or ``<output>/<scene name>``. ``views`` and
+        ``resolution`` default to the scene's Render.Output features, else 4 and 256 x 256. A
+        scene that fails is reported and the others still render.
         """
         log = log or sys.stderr
         jobs = scene_jobs(Path(path), None if output is None else Path(output))
@@ -295,8 +303,11 @@ class RendererBlender(Renderer):
                     sim = write_kinematic_result(scene, scene_dir, n_frames=n)
                     print(f"{scene_file}: no simulation result; wrote a kinematic one "
                           f"(ballistic rigid motion, no contacts) to {sim_dir}", file=log)
-                res = self.render(scene, sim, out_dir=out_dir, views=views, device=device,
-                                  passes=passes, resolution=resolution)
+                output = scene_looks(scene)["output"]
+                n_views = views or output.get("views", 4)
+                size = resolution or (output.get("resolution", 256),) * 2
+                res = self.render(scene, sim, out_dir=out_dir, views=n_views, device=device,
+                                  passes=passes, resolution=size)
             except TpaError as exc:    # bad input, a failed render: this scene only
                 failed += 1
                 print(f"{scene_file}: {exc}", file=log)

@@ -84,7 +84,7 @@ def _particle_nodes(bpy, name: str, radius: float, surface: bool, material):
     last = pts.outputs["Points"]
     if surface:
         vol = n.new("GeometryNodePointsToVolume")
-        vol.inputs["Radius"].default_value = 1.6 * radius
+        vol.inputs["Radius"].default_value = 2.0 * radius      # overlapping: a smooth surface
         vol.inputs["Resolution Mode"].default_value = "Size"
         vol.inputs["Voxel Size"].default_value = 0.6 * radius
         tomesh = n.new("GeometryNodeVolumeToMesh")
@@ -265,6 +265,7 @@ def configure(bpy, job: dict[str, Any]) -> dict[str, Any]:
     c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 4, 1, 2
     c.transmission_bounces, c.transparent_max_bounces, c.volume_bounces = 6, 6, 0
     c.caustics_reflective = c.caustics_refractive = False
+    c.sample_clamp_indirect = 2.0     # no fireflies from glass and water at a few samples
     c.use_denoising = job["denoise"]
     c.denoiser = "OPENIMAGEDENOISE"
     c.denoising_input_passes = "RGB_ALBEDO_NORMAL"

@@ -529,3 +529,10 @@ def mpm_gather(src: wp.array(dtype=Any), perm: wp.array(dtype=int), dst: wp.arra
 for _t in (wp.vec3, wp.mat33, float, int):
     wp.overload(mpm_gather, {"src": wp.array(dtype=_t), "perm": wp.array(dtype=int),
                              "dst": wp.array(dtype=_t)})
+
+
+@wp.kernel
+def mpm_max_speed(v: wp.array(dtype=wp.vec3), out: wp.array(dtype=float)):
+    """out[0] = max particle speed [m/s] (out zeroed by the caller)."""
+    p = wp.tid()
+    wp.atomic_max(out, 0, wp.length(v[p]))

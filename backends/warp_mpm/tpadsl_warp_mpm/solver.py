@@ -140,6 +140,7 @@ class MpmSolver:
         self.col_bc = wp.array([BC_CODES[c.condition] for c in cols] or [0], dtype=int, device=d)
         self.col_mu = wp.array([c.friction for c in cols] or [0.0], dtype=float, device=d)
         self.escaped = wp.zeros(1, dtype=int, device=d)
+        self._vmax = wp.zeros(1, dtype=float, device=d)
         self.n = 0
         # a particle's 3x3x3 stencil must stay on the grid
         self.safe_lo = self.origin + 0.6 * self.dx
@@ -266,8 +267,9 @@ class MpmSolver:
     def advance(self, duration: float, *, frame: int | None = None) -> tuple[int, float]:
         """Advance by ``duration`` [s] in equal substeps; returns (substeps, dt)."""
         wp = self.wp
-        x, v = self.positions_sorted(), self.velocities_sorted()
-        vmax = float(np.sqrt((v.astype(np.float64) ** 2).sum(1).max())) if self.n else 0.0
+        self._vmax.zero_()
+        wp.launch(self.K.mpm_max_speed, dim=self.n, inputs=[self.v, self._vmax], device=self.device)
+        vmax = float(self._vmax.numpy()[0])          # one float back, not the particle state
         vmax += float(np.linalg.norm(self.accel)) * duration
         nsub = max(1, math.ceil(duration / self.stable_dt(vmax) - 1e-9))
         if nsub > self.max_substeps:
@@ -297,7 +299,7 @@ class MpmSolver:
         else:
             if self.device == "cpu":
                 reach = (vmax + 1.0) * duration * 2.0 + 2 * self.dx
-                lo, hi = self._active_region(x, reach)
+                lo, hi = self._active_region(self.x.numpy(), reach)
             else:
                 lo, hi = np.zeros(3, np.int64), np.asarray(self.shape, np.int64)
             for _ in range(nsub):
