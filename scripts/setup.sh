@@ -11,6 +11,8 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
+# Every install, the hooks' included, keeps the versions in scripts/constraints.txt.
+export PIP_CONSTRAINT="$ROOT/scripts/constraints.txt"
 pipq() {
   local out
   if ! out=$(.venv/bin/python -m pip install -q --disable-pip-version-check "$@" 2>&1); then

@@ -41,10 +41,16 @@ def test_tet_volume_matches_watertight_mesh(name):
     vols = tet.tet_volumes()
     assert len(vols) > 100 and np.all(vols > 0)                          # every tet positive
     assert tet.volume() == pytest.approx(_mesh_volume(o, lib), rel=0.02)   # within 2 %
-    # the extracted surface is closed, outward and encloses the tet volume
-    import trimesh
-    surf = trimesh.Trimesh(tet.vertices, tet.surface_faces, process=False)
-    assert surf.is_watertight and surf.volume == pytest.approx(tet.volume(), rel=1e-9)
+    # the extracted surface is closed (each directed edge meets its reverse: it may be non-manifold
+    # where two tets touch along an edge), outward, and encloses the tet volume
+    f = tet.surface_faces
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    fwd = np.unique(e, axis=0, return_counts=True)
+    back = np.unique(e[:, ::-1], axis=0, return_counts=True)
+    assert np.array_equal(fwd[0], back[0]) and np.array_equal(fwd[1], back[1])
+    tri = tet.vertices[f]
+    enclosed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6
+    assert enclosed == pytest.approx(tet.volume(), rel=1e-9)
     # placed like the surface: AABB centred at the position, within the box
     lo, hi = tet.vertices.min(axis=0), tet.vertices.max(axis=0)
     assert np.allclose((lo + hi) / 2, o["position"], atol=0.01 * 0.3)

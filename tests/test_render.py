@@ -281,21 +281,27 @@ def test_workbench_preview_with_annotations(tmp_path, base_scene):
     assert read_png(res.out_dir / "view_00" / "rgb" / "000001.png").std() > 5
 
 
-def test_particles_grains_and_fluid_surface_in_a_box(tmp_path, base_scene):
+def test_particles_grains_fluid_and_remeshed_surface_in_a_box(tmp_path, base_scene):
+    import trimesh
     scene = make_scene(base_scene, [
         {"position": [-0.3, 0.3, 0], "size": [0.4] * 3, "material": "sand"},
-        {"position": [0.3, 0.3, 0], "size": [0.4] * 3, "material": "fluid"}], boundary="box")
+        {"position": [0.3, 0.3, 0], "size": [0.4] * 3, "material": "fluid"},
+        {"position": [0.0, 0.2, 0.5], "size": [0.3] * 3, "material": "fluid"}], boundary="box")
     grid = np.stack(np.meshgrid(*[np.linspace(-0.2, 0.2, 8)] * 3, indexing="ij"), -1).reshape(-1, 3)
     prov = Provenance(simulator="test", simulator_version="0", device="cpu",
                       scene_sha256=hash_scene(scene))
     with SimResultWriter(result_dir(tmp_path), fps=24.0, provenance=prov) as w:
         w.add_particles("TargetObj_0", velocities=True)
         w.add_particles("TargetObj_1")          # a count that changes: rebuilt every frame
+        w.add_mesh("TargetObj_2")               # varying topology: faces every frame
         for i in range(2):
             sand = grid + [-0.3, 0.3 - 0.5 * G * (i / 24) ** 2, 0]
+            blob = trimesh.creation.icosphere(subdivisions=1 + i, radius=0.15)
             w.write_frame(positions={"TargetObj_0": sand,
                                      "TargetObj_1": grid[: 400 + 50 * i] + [0.3, 0.3, 0]},
-                          velocities={"TargetObj_0": np.zeros_like(sand)})
+                          velocities={"TargetObj_0": np.zeros_like(sand)},
+                          vertices={"TargetObj_2": blob.vertices + [0, 0.2, 0.5]},
+                          faces={"TargetObj_2": blob.faces})
         w.set_timing(wall_s=0.0, substeps=1, dt=1 / 24)
     sim = w.close()
     r = load_backend("blender", samples=2)
@@ -306,8 +312,8 @@ def test_particles_grains_and_fluid_surface_in_a_box(tmp_path, base_scene):
     for f in range(2):
         ids = np.load(res.out_dir / "view_00" / "annotations" / f"{f:06d}.npz")["segmentation"]
         counts = {k: int((ids == k).sum()) for k in np.unique(ids)}
-        assert counts.get(1, 0) > 30 and counts.get(2, 0) > 30, counts
-        assert counts.get(3, 0) > 0          # the box's far walls and floor
+        assert all(counts.get(k, 0) > 20 for k in (1, 2, 3)), counts
+        assert counts.get(4, 0) > 0          # the box's far walls and floor
 
 
 # ---- the command and failures -------------------------------------------------------------
