@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 
-def build(material: str, n_target: int, device: str):
+def build(material: str, n_target: int, device: str, sort_every: int = 4):
     from tpadsl_warp_mpm.materials import material_from_features
     from tpadsl_warp_mpm.particles import fill_box
     from tpadsl_warp_mpm.solver import MpmSolver, ParticleBlock, Walls
@@ -35,16 +35,16 @@ def build(material: str, n_target: int, device: str):
     origin = lo - 3 * dx
     shape = tuple(int(s) for s in np.ceil((hi - lo) / dx).astype(int) + 7)
     s = MpmSolver(device=device, dx=dx, origin=origin, shape=shape, materials=[mat],
-                  walls=Walls(lo=tuple(lo), hi=tuple(hi)), sort_every=4)
+                  walls=Walls(lo=tuple(lo), hi=tuple(hi)), sort_every=sort_every)
     x, vol = fill_box((0.25, 0.05, 0.25), (0.75, 1.05, 0.75), dx / 2)
     s.set_particles([ParticleBlock(positions=x, velocity=np.zeros(3), volume=vol, material=0,
                                    owner=0)])
     return s
 
 
-def measure(material: str, n: int, device: str, seconds: float) -> dict:
+def measure(material: str, n: int, device: str, seconds: float, sort_every: int = 4) -> dict:
     wp = __import__("warp")
-    s = build(material, n, device)
+    s = build(material, n, device, sort_every)
     frame = 1.0 / 120.0
     s.advance(frame)                             # compile + warm-up (graph capture on CUDA)
     wp.synchronize_device(device)
@@ -68,6 +68,7 @@ def main(argv=None) -> int:
     ap.add_argument("--counts", type=int, nargs="*")
     ap.add_argument("--seconds", type=float, default=3.0, help="timed seconds per case")
     ap.add_argument("--materials", nargs="*", default=["fluid", "svd"])
+    ap.add_argument("--sort-every", type=int, default=4, help="frames between sorts (0: never)")
     ap.add_argument("--json", action="store_true", help="one JSON line per case")
     args = ap.parse_args(argv)
     from tpadsl_warp_mpm.solver import init_warp
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
     print(f"device {args.device}", file=sys.stderr)
     for m in args.materials:
         for n in counts:
-            r = measure(m, n, args.device, args.seconds)
+            r = measure(m, n, args.device, args.seconds, args.sort_every)
             if args.json:
                 print(json.dumps(r), flush=True)
             else:

@@ -52,7 +52,8 @@ def main(argv=None) -> int:
             m = json.loads((Path(tmp) / label / "render.json").read_text())
             t = m["timing"]
             denoise = " + denoise" if m["denoise"] and label == "cycles" else ""
-            print(f"{label}{denoise} ({m['samples']} spp): "
+            spp = f" ({m['samples']} spp)" if label == "cycles" else ""
+            print(f"{label}{denoise}{spp}: "
                   f"{t['frame_rgb_cpu_s']:.2f} core-s/frame/view colour only, "
                   f"{t['frame_cpu_s']:.2f} with all annotation passes "
                   f"(wall {t['frame_wall_s']:.2f} s); setup {t['setup_cpu_s']:.2f} core-s")

@@ -289,3 +289,13 @@ def test_missing_verb_is_a_clear_error():
         Captioner(ir, config=TEMPLATES).describe(scene, rng=caption_rng(scene))
     with pytest.raises(CaptionError):
         Captioner(prog.ir, config=TEMPLATES).describe({"format": "other"}, rng=np.random.default_rng(0))
+
+
+def test_sampling_without_captions_imports_no_caption_dependencies():
+    import subprocess
+    import sys
+    code = ("import sys, tpadsl.cli; tpadsl.cli._parser(); "
+            "print([m for m in ('torch', 'nltk', 'inflect', 'lemminflect', 'spacy', 'sentence_transformers') "
+            "if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -234,3 +234,19 @@ def test_cli_sample_with_captions_and_describe(tmp_path, capsys):
     assert printed == [c["text"] for c in doc["captions"]]
     assert main(["sample", "-n", "1", "--captions", "2"]) == 2          # needs -o
     assert main(["describe", str(tmp_path / "missing.json")]) == 1
+
+
+def test_conceptnet_source_in_the_pipeline(default, tmp_path):
+    prog, scenes = default
+    f = tmp_path / "cn.csv"
+    f.write_text("".join(f"/a/{i}\t/r/Synonym\t/c/en/{a}/n\t/c/en/{b}/n\t{{}}\n"
+                         for i, (a, b) in enumerate([("sphere", "globe"), ("cube", "die"), ("cylinder", "drum")])))
+    cap = Captioner(prog.ir, config=CaptionConfig(n=8, synonym_rate=1.0, filter=False, conceptnet=str(f)))
+    sources = set()
+    for s in scenes[:10]:
+        for c in cap.describe(s, rng=caption_rng(s)):
+            for sub in c["provenance"][1].get("substitutions", []):
+                sources.add(sub["source"])
+                if sub["source"] == "conceptnet":
+                    assert sub["synset"] is None and sub["lemma"] in ("globe", "die", "drum")
+    assert sources == {"wordnet", "conceptnet"}

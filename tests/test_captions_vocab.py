@@ -53,7 +53,8 @@ def test_metadata_is_read_per_mesh(meta):
 def test_nouns_are_kept_lemmatised_and_confirmed(vocab):
     assert vocab["thingi10k:100"][0] == "gear"                     # head noun of the name first
     assert vocab["thingi10k:100"] == vocab["thingi10k:101"]        # both files of thing 10
-    assert "tube" in vocab["thingi10k:102"] and "coin" in vocab["thingi10k:102"]   # lemmatised
+    assert vocab["thingi10k:102"] == ["tube", "sorter"]   # lemmatised ("Tubes"); WordNet files "coin"
+    # under money (an abstraction), so it is not a depictable-object noun
     assert vocab["thingi10k:103"] == ["cat"]                       # "octocat" is not in WordNet
     assert "thingi10k:104" not in vocab                            # "design", "customizer": no object noun
     words = {w for ws in vocab.values() for w in ws}
@@ -64,11 +65,11 @@ def test_lexicon_file_is_importable_and_captions_use_it(vocab, tmp_path):
     (tmp_path / "thingi10k_nouns.tpa").write_text(write_lexicon(vocab, source="test"))
     g = tmp_path / "g.tpa"
     g.write_text('import "tpa_net.tpa"\nimport "thingi10k_nouns.tpa"\ngrammar meshes version "1.0"\n'
-                 'override feature Object.Shape.shape "Shape" : symbol {\n'
-                 '  Mesh @1 ~ choice("thingi10k:100", "thingi10k:103")\n}\n')
+                 'extend feature Object.Shape.shape {\n'
+                 '  Thingi @50 ~ choice("thingi10k:100", "thingi10k:103")\n}\n')
     try:
         prog = compile_file(g)
-    except Exception as e:       # the override syntax belongs to the core; the lexicon import is ours
+    except Exception as e:       # the extension syntax belongs to the core; the lexicon import is ours
         prog = None
         reason = str(e)
     base = tmp_path / "only.tpa"
@@ -76,7 +77,7 @@ def test_lexicon_file_is_importable_and_captions_use_it(vocab, tmp_path):
     meshes = compile_file(base).ir["lexicon"]["meshes"]
     assert meshes["thingi10k:103"] == ["cat"] and meshes["gen:torus"] == ["torus", "ring"]
     if prog is None:
-        pytest.skip(f"shape override not accepted: {reason}")
+        pytest.skip(f"shape extension not accepted: {reason}")
     cap = Captioner(prog.ir, config=CaptionConfig(n=2, synonyms=False, filter=False))
     nouns = set()
     for i in range(20):

@@ -118,6 +118,9 @@ def test_scene_run_writes_result(tmp_path):
     assert not inside.any()                                   # the collider kept fluid out
     surf = last["blob_surface"]
     assert len(surf.faces) > 20 and post.shape[1] == 3
+    a, b, c = (surf.vertices[surf.faces[:, i]].astype(np.float64) for i in range(3))
+    enclosed = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+    assert enclosed > 0.2 * last["blob"].positions.shape[0] * (1.0 / 48) ** 3   # outward faces
     lo, hi = surf.vertices.min(0), surf.vertices.max(0)
     assert (lo > x.min(0) - 0.1).all() and (hi < x.max(0) + 0.1).all()
 
@@ -174,3 +177,56 @@ def test_discovered_as_mpm_family():
     assert "warp-mpm" in [b.name for b in available_backends()]
     sim = find_simulator("mpm", capabilities={"cpu"})
     assert sim.family == "mpm" and sim.name == "warp-mpm"
+
+
+def test_brittle_bar_breaks_where_elastic_bar_rebounds():
+    """A bar whose halves move apart at 1.5 m/s (peak strain v / c ~ 4 %, above the 3 %
+    crack strain): the fracturing material breaks into separated pieces with mostly intact
+    particles; the elastic one stretches and rebounds in one piece."""
+    dx = 0.02
+    out = {}
+    for name in ("fracture", "elastic"):
+        m = material_from_features({"material": name, "youngs_modulus": 1e6,
+                                    "poisson_ratio": 0.3, "density": 1000.0, "friction": 0.5})
+        s = make_solver(materials=[m], dx=dx, lo=(-0.6, 0, 0), hi=(0.6, 0.2, 0.2),
+                        walls=(False,) * 6, accel=(0.0, 0.0, 0.0))
+        s.set_particles([block((-0.2, 0.06, 0.06), (0.0, 0.14, 0.14), dx / 2,
+                               velocity=(-1.5, 0, 0)),
+                         block((0.0, 0.06, 0.06), (0.2, 0.14, 0.14), dx / 2,
+                               velocity=(1.5, 0, 0))])
+        for f in range(12):
+            s.advance(1 / 60, frame=f)
+            s.check(frame=f)
+        out[name] = (s.positions()[:, 0], s.plastic())
+    x, damage = out["fracture"]
+    assert 0.0 < (damage >= 1.0).mean() < 0.5          # cracks, not dust
+    xs = np.sort(x)
+    assert np.diff(xs).max() > 0.05                    # a gap: separate pieces
+    assert x.max() - x.min() > 0.6
+    xe, _ = out["elastic"]
+    assert np.diff(np.sort(xe)).max() < 0.02 and xe.max() - xe.min() < 0.5
+
+
+def _cuda_available() -> bool:
+    from tpadsl_warp_mpm.solver import init_warp
+
+    return init_warp().get_cuda_device_count() > 0
+
+
+@pytest.mark.skipif(not _cuda_available(), reason="no CUDA device")
+def test_same_kernels_on_cuda(tmp_path):
+    """The CPU kernels run unchanged on CUDA (graph-captured substeps): free fall is exact and
+    a whole scene is simulated."""
+    dx = 0.02
+    s = make_solver(materials=[_elastic()], dx=dx, lo=(0, 0, 0), hi=(0.4, 1.2, 0.4),
+                    walls=(False,) * 6, device="cuda:0")
+    s.set_particles([block((0.1, 0.8, 0.1), (0.2, 0.9, 0.2), dx / 2)])
+    x0, t = s.positions(), 0.0
+    for f in range(12):
+        n, h = s.advance(1 / 48, frame=f)
+        t += 1 / 48
+    assert s.stats.graph
+    assert np.abs(s.positions()[:, 1] - (x0[:, 1] - 0.5 * G * t * (t + h))).max() < 2e-5
+    res = load_backend("warp-mpm", resolution=24).run(_scene("snow"), out_dir=tmp_path,
+                                                      device="cuda:0")
+    assert res.provenance.device == "cuda:0" and res.n_frames == 12

@@ -32,6 +32,16 @@ ROOT = Path(__file__).resolve().parent.parent
 G = 9.81
 
 
+@pytest.fixture(scope="module", autouse=True)
+def shared_cache(tmp_path_factory):
+    """One artefact cache for the whole test run (shape surfaces from tpadsl.assets)."""
+    import os
+    with pytest.MonkeyPatch.context() as mp:
+        if "TPADSL_CACHE_DIR" not in os.environ:
+            mp.setenv("TPADSL_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "tpadsl-cache"))
+        yield
+
+
 @pytest.fixture(scope="module")
 def base_scene():
     return Sampler(compile_file(ROOT / "grammar" / "tpa_net.tpa")).sample(seed=0, index=0)
@@ -194,6 +204,14 @@ def test_segmentation_ids_match_the_scene_objects(sphere_render):
         assert ann["segmentation"].dtype == np.uint16
         assert set(np.unique(ann["segmentation"])) <= set(by_id)
         assert {1, 2} <= set(np.unique(ann["segmentation"]))
+    for v in range(VIEWS):
+        stats = json.loads((res.out_dir / f"view_{v:02d}" / "instances.json").read_text())
+        assert [s["frame"] for s in stats["frames"]] == list(range(N_FRAMES))
+        for s, (entry, ann) in zip(stats["frames"], list(_frames(res, tr))[v * N_FRAMES:]):
+            ys, xs = np.nonzero(ann["segmentation"] == 1)
+            sphere = s["objects"][scene["objects"][0]["id"]]
+            assert sphere["pixels"] == len(xs)
+            assert sphere["bbox"] == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
 
 
 def test_mp4_has_frames_fps_and_size(sphere_render):
@@ -416,3 +434,34 @@ def test_bad_scenes_are_clear_errors(tmp_path, base_scene):
     with pytest.raises(BackendError, match="invalid device"):
         r.render(scene, sim, out_dir=tmp_path / "r2", views=1, device="tpu")
     assert isinstance(SimResult.open(sim.path), SimResult)
+
+
+def test_mpm_surfaces_take_their_objects_look_and_id(tmp_path, base_scene):
+    import trimesh
+    scene = make_scene(base_scene, [
+        {"position": [0, 0.3, 0], "size": [0.4] * 3, "material": "fluid"},
+        {"position": [0.5, 0.3, 0], "size": [0.4] * 3, "material": "sand"}])
+    coarse = np.stack(np.meshgrid(*[np.linspace(-0.2, 0.2, 4)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    fine = np.stack(np.meshgrid(*[np.linspace(-0.2, 0.2, 25)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    blob = trimesh.creation.icosphere(subdivisions=1, radius=0.2)
+    prov = Provenance(simulator="test", simulator_version="0", device="cpu",
+                      scene_sha256=hash_scene(scene))
+    with SimResultWriter(result_dir(tmp_path), fps=24.0, provenance=prov) as w:
+        for k, pts in enumerate((coarse, fine)):
+            w.add_particles(f"TargetObj_{k}", static=True, positions=pts + [0.5 * k, 0.3, 0])
+            w.add_mesh(f"TargetObj_{k}_surface", static=True, faces=blob.faces,
+                       vertices=blob.vertices + [0.5 * k, 0.3, 0])
+        w.write_frame()
+        w.set_timing(wall_s=0.0, substeps=1, dt=1 / 24)
+    sim = w.close()
+    job = load_backend("blender").plan(scene, sim, views=1, passes=("rgb", "segmentation"),
+                                       resolution=(16, 16), device="cpu")
+    objs = {o["id"]: o for o in job["objects"]}
+    # coarse water: its surface is drawn; fine sand (1 cm grains): its particles are
+    assert not objs["TargetObj_0"]["draw"] and objs["TargetObj_0_surface"]["draw"]
+    assert objs["TargetObj_1"]["draw"] and not objs["TargetObj_1_surface"]["draw"]
+    assert objs["TargetObj_0_surface"]["segmentation_id"] == objs["TargetObj_0"]["segmentation_id"]
+    assert objs["TargetObj_0_surface"]["look"] == "water"
+    from tpadsl_blender.renderer import _segmentation
+    assert [i["object"] for i in _segmentation(job)["instances"]] == \
+        [None, "TargetObj_0", "TargetObj_1", None]

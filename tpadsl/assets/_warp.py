@@ -24,7 +24,9 @@ def warp():
         from ..paths import cache_dir
         if not _initialised(wp):
             wp.config.kernel_cache_dir = str(cache_dir("warp"))
-            wp.config.quiet = True
+            wp.config.quiet = True                              # warp < 1.10
+            if hasattr(wp, "LOG_WARNING"):
+                wp.config.log_level = wp.LOG_WARNING            # no banner, no per-module load lines
             wp.init()
         _wp = wp
     return _wp

@@ -15,7 +15,6 @@ import hashlib
 import json
 import os
 import tempfile
-import zipfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,7 +82,9 @@ class ArtifactCache:
             with np.load(p, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files if k != _META}
                 meta = json.loads(str(z[_META]))
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError):
+        except FileNotFoundError:
+            return None
+        except Exception:  # noqa: BLE001 - a truncated/corrupt file (zlib, zip, json errors) is a miss
             return None
         return arrays, meta
 

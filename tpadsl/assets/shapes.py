@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import UnknownShapeError
 
-GENERATOR_VERSION = 1  # bump when a generated shape changes: it invalidates cached artefacts
+GENERATOR_VERSION = 2  # bump when a generated shape changes: it invalidates cached artefacts
 
 
 def _trimesh():
@@ -65,19 +65,36 @@ def _icosphere():
     return _trimesh().creation.icosphere(subdivisions=1, radius=0.5)
 
 
-def _box_rounded(radius: float = 0.1):
-    """A unit cube with edges and corners rounded at ``radius``: a subdivided cube projected
-    onto the surface of the Minkowski sum of a smaller box and a sphere."""
+def _box_rounded(radius: float = 0.1, bands: int = 4, flat: int = 8):
+    """A unit cube with edges and corners rounded at ``radius``: a cube whose face grids are dense
+    only near the edges, projected onto the Minkowski sum of a smaller box and a sphere."""
     t = _trimesh()
-    m = t.creation.box(extents=(1.0, 1.0, 1.0))
-    v, f = m.vertices, m.faces
-    for _ in range(5):
-        v, f = t.remesh.subdivide(v, f)
     h = 0.5 - radius
+    s = np.concatenate([np.linspace(-0.5, -h, bands + 1)[:-1], np.linspace(-h, h, flat + 1)[:-1],
+                        np.linspace(h, 0.5, bands + 1)])
+    n = len(s)
+    u, w = np.meshgrid(s, s, indexing="ij")
+    quad = np.array([[i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1]
+                     for i in range(n - 1) for j in range(n - 1)])
+    tris = np.concatenate([quad[:, [0, 1, 2]], quad[:, [0, 2, 3]]])
+    verts, faces = [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            p = np.empty((n * n, 3))
+            p[:, axis] = 0.5 * sign
+            p[:, (axis + 1) % 3] = u.reshape(-1)
+            p[:, (axis + 2) % 3] = w.reshape(-1)
+            f = tris if sign > 0 else tris[:, ::-1]
+            faces.append(f + sum(len(v) for v in verts))
+            verts.append(p)
+    v = np.concatenate(verts)
     q = np.clip(v, -h, h)
     d = v - q
     v = q + radius * d / np.linalg.norm(d, axis=1, keepdims=True)
-    return t.Trimesh(v, f, process=True)
+    m = t.Trimesh(v, np.concatenate(faces), process=True)
+    m.merge_vertices()
+    m.fix_normals()
+    return m
 
 
 BUILTIN: dict[str, Callable] = {

@@ -181,6 +181,11 @@ class Captioner:
         apply_paraphraser(para, recs, similarity=self.similarity)
 
 
+def describe(scene: dict, *, ir: dict, rng: np.random.Generator, config: CaptionConfig = CaptionConfig()) -> list[dict]:
+    """Captions of one scene (a one-off :class:`Captioner`; build one to caption many scenes)."""
+    return Captioner(ir, config=config).describe(scene, rng=rng)
+
+
 def captions_document(scene: dict, captions: list, *, config: CaptionConfig, ir_hash: str | None = None) -> dict:
     """The `captions.json` record of one scene."""
     return {"format": CAPTIONS_FORMAT, "format_version": CAPTIONS_FORMAT_VERSION,
@@ -189,4 +194,4 @@ def captions_document(scene: dict, captions: list, *, config: CaptionConfig, ir_
             "config": config.to_json(), "captions": captions}
 
 
-__all__ = ["CaptionConfig", "CaptionError", "Captioner", "Lexicon", "caption_rng", "captions_document"]
+__all__ = ["CaptionConfig", "CaptionError", "Captioner", "Lexicon", "caption_rng", "captions_document", "describe"]

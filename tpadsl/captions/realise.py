@@ -157,11 +157,11 @@ def _pick_word(rng: np.random.Generator, w: Word) -> str:
     return w.words[_weighted(rng, (2.0,) + (1.0,) * (len(w.words) - 1))]
 
 
-def _join(items: list, conj: str = "and") -> list:
-    """Pieces lists joined as "x", "x and y", "x, y and z"."""
+def _join(items: list, conj: str | None = "and") -> list:
+    """Pieces lists joined as "x", "x and y", "x, y and z" (conj None: "x, y, z")."""
     out: list = []
     for i, it in enumerate(items):
-        if i and i == len(items) - 1:
+        if i and i == len(items) - 1 and conj:
             out.append(Piece(text=conj))
         elif i:
             out.append(Piece(text=",", punct=True))
@@ -195,7 +195,8 @@ class Realiser:
         self.sm = sm
         self.patient_verbs = patient_verbs
 
-    def noun_phrase(self, rng, oid: str, *, tense: str, clause: bool = True, definite=None) -> list:
+    def noun_phrase(self, rng, oid: str, *, tense: str, clause: bool = True, definite=None,
+                    adj_conj: str | None = "and") -> list:
         np_: NounPhrase = self.sm.objects[oid]
         m = (oid,)
         adjs = list(np_.adjectives)
@@ -208,7 +209,7 @@ class Realiser:
         if definite is None:
             definite = rng.random() < 0.3
         out = [Piece(text="", article="def" if definite else "indef", mention=m)]
-        out += _join([[_word_piece(rng, adjs[i], mention=m)] for i in pre])
+        out += _join([[_word_piece(rng, adjs[i], mention=m)] for i in pre], adj_conj)
         for p in out[1:]:
             p.mention = m
         out.append(_word_piece(rng, np_.noun, form="NN", mention=m))
@@ -339,7 +340,8 @@ class Realiser:
                          Piece(text=inflect_word(word, "NNS"), ref={**w.ref, "objects": list(ids)}, kind="noun",
                                lemma=word, pos="n", form="NNS", mention=m)]
         else:
-            np_pieces = _join([self.noun_phrase(rng, o, tense=tense, clause=False) for o in ids])
+            # inside "X and Y" the adjectives of X and Y are joined with commas, not another "and"
+            np_pieces = _join([self.noun_phrase(rng, o, tense=tense, clause=False, adj_conj=None) for o in ids])
         plural = len(ids) > 1
         be = "will be" if tense == "future_simple" else _be(tense, plural)
         return np_pieces + [Piece(text=be), _word_piece(rng, comp)]

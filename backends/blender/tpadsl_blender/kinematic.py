@@ -53,8 +53,23 @@ def _unit_shape(shape_id: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(v, np.float64), np.asarray(m.faces, np.int32)
 
 
-def object_surface(obj: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """An object's surface at its initial state: vertices [m] (world) and faces."""
+def object_surface(obj: Mapping[str, Any], scene: Mapping[str, Any] | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """An object's surface at its initial state: vertices [m] (world) and faces.
+
+    Placed by the shared asset library (:func:`tpadsl.assets.prepare_object`, as the
+    simulators place it) when ``scene`` is given and the library is installed; else a unit
+    shape scaled by ``size`` about ``position``.
+    """
+    if scene is not None:
+        try:
+            from tpadsl.assets import prepare_object
+        except ImportError:
+            prepare_object = None
+        if prepare_object is not None:
+            entry = next(o for o in scene["objects"] if o["id"] == obj["id"])
+            surf = prepare_object(entry, scene=dict(scene), kind="surface").artefact
+            return np.asarray(surf.vertices, np.float64), np.asarray(surf.faces, np.int32)
     v, f = _unit_shape(obj["shape"])
     return v * np.asarray(obj["size"]) + np.asarray(obj["position"]), f
 
@@ -85,7 +100,7 @@ def write_kinematic_result(scene: Mapping[str, Any], out_dir: str | Path, *,
                                      "gravity": g.tolist()}) as w:
         moving = {}
         for obj in looks["objects"]:
-            v, f = object_surface(obj)
+            v, f = object_surface(obj, scene)
             still = obj["static"] or not np.any(obj["velocity"]) and v[:, 1].min() <= 1e-6
             if still:
                 w.add_mesh(obj["id"], faces=f, vertices=v, static=True)

@@ -11,7 +11,6 @@ docs/render.md for the layout and every unit.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -19,7 +18,7 @@ import sys
 import tempfile
 import time
 import uuid
-from dataclasses import asdict, replace
+from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -126,19 +125,7 @@ class RendererBlender(Renderer):
         s.check()
         if not isinstance(views, int) or views < 1:
             raise RenderError(f"views must be an integer >= 1, got {views!r}")
-        by_id = {o["id"]: o for o in looks["objects"]}
-        objects, extra = [], len(looks["objects"])
-        for so in sim.objects:
-            if so.id in by_id:
-                objects.append(by_id[so.id])
-            else:   # simulator-made objects (e.g. a collider) get a neutral look and a new id
-                extra += 1
-                objects.append({"id": so.id, "segmentation_id": extra, "pool": None,
-                                "color": [0.5, 0.5, 0.5], "roughness": 0.6, "material": None,
-                                "look": "plastic", "color_label": None})
-        missing = sorted(set(by_id) - {o.id for o in sim.objects})
-        if missing:
-            raise RenderError(f"simulation result {sim.path} lacks scene objects {missing}")
+        objects, extra = sim_objects(looks["objects"], sim)
         if s.frames is None or isinstance(s.frames, slice):
             frames = list(range(sim.n_frames))[s.frames or slice(None)]
         else:
@@ -236,6 +223,8 @@ class RendererBlender(Renderer):
             files += pngs + [vdir / "rgb.mp4"]
             if len(job["passes"]) > 1:
                 files += [vdir / "annotations" / f"{f:06d}.npz" for f in job["frames"]]
+            if (out / vdir / "instances.json").is_file():
+                files.append(vdir / "instances.json")
         meta = {"transforms.json": _transforms(job, sim),
                 "segmentation.json": _segmentation(job),
                 "render.json": self._manifest(scene, sim, job, report, files)}
@@ -329,6 +318,55 @@ class RendererBlender(Renderer):
             shutil.rmtree(old, ignore_errors=True)
 
 
+GRAIN_RADIUS_MAX = 0.015   # [m] finer particles render as grains, coarser as their surface
+
+
+def particle_radius(positions: np.ndarray) -> float:
+    """Render radius [m] of particles: 0.55 x the mean spacing (bounding-box volume / N)^(1/3)."""
+    if len(positions) == 0:
+        return 0.01
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    spacing = float(np.prod(np.maximum(hi - lo, 1e-3)) / len(positions)) ** (1 / 3)
+    return 0.55 * spacing
+
+
+def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[str, Any]], int]:
+    """The looks of the result's objects (in its order) and the last segmentation id used.
+
+    A simulator's ``<id>_surface`` mesh of a particle object ``<id>`` (MPM) takes that
+    object's look and segmentation id; exactly one of the two is drawn (``"draw"``): the
+    particles as grains for sand and granular material finer than :data:`GRAIN_RADIUS_MAX`,
+    else the surface. Other objects the scene does not have get a neutral look and new ids.
+    """
+    by_id = {o["id"]: o for o in looks}
+    missing = sorted(set(by_id) - {o.id for o in sim.objects})
+    if missing:
+        raise RenderError(f"simulation result {sim.path} lacks scene objects {missing}")
+    ids = {o.id for o in sim.objects}
+    first = sim.frame(0)
+    out, extra = [], len(looks)
+    for so in sim.objects:
+        base = so.id[: -len("_surface")] if so.id.endswith("_surface") else None
+        if so.id in by_id:
+            look = dict(by_id[so.id], draw=True)
+            if so.kind is ObjectKind.PARTICLES:
+                look["particle_radius"] = particle_radius(first[so.id].positions)
+                if f"{so.id}_surface" in ids:
+                    look["draw"] = look["look"] in ("sand", "granular") \
+                        and look["particle_radius"] <= GRAIN_RADIUS_MAX
+        elif base in by_id and sim.object(base).kind is ObjectKind.PARTICLES:
+            look = dict(by_id[base], id=so.id, of=base)
+            look["draw"] = not (look["look"] in ("sand", "granular")
+                                and particle_radius(first[base].positions) <= GRAIN_RADIUS_MAX)
+        else:
+            extra += 1
+            look = {"id": so.id, "segmentation_id": extra, "pool": None, "draw": True,
+                    "color": [0.5, 0.5, 0.5], "roughness": 0.6, "material": None,
+                    "look": "plastic", "color_label": None}
+        out.append(look)
+    return out, extra
+
+
 def _read_scene(path: Path) -> dict[str, Any]:
     try:
         scene = json.loads(path.read_text(encoding="utf-8"))
@@ -384,6 +422,8 @@ def _segmentation(job: dict[str, Any]) -> dict[str, Any]:
     """Instance ids of the segmentation arrays -> scene objects (0 is the background)."""
     inst = [{"id": 0, "object": None, "kind": "background"}]
     for o in job["objects"]:
+        if "of" in o:       # a simulator's surface of a scene object: that object's id
+            continue
         inst.append({"id": o["segmentation_id"], "object": o["id"], "kind": "object",
                      "pool": o.get("pool"), "material": o.get("material"),
                      "color_label": o.get("color_label")})

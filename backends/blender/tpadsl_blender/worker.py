@@ -10,7 +10,8 @@ every (view, frame) and writes, per view directory ``view_NN/``:
   along the pixel's ray [m], ``inf`` on background; ``segmentation`` uint16 (H, W), instance
   ids (0 background); ``normal`` float32 (H, W, 3), world-frame unit normals (y up, zero on
   background); ``flow_forward`` / ``flow_backward`` float32 (H, W, 2), pixel motion (du right,
-  dv down) [px] to the next / previous frame (zero at the first / last frame's missing side).
+  dv down) [px] to the next / previous frame (zero at the first / last frame's missing side);
+- ``instances.json``: per frame and object, visible pixels and the 2D box.
 
 It finishes by writing ``worker_report.json`` (timings in core-seconds) into the output dir.
 """
@@ -122,6 +123,31 @@ class _Animated:
         self.last = f
 
 
+def _attach_caches(bpy, sim: SimResult, cached: list, workdir: Path, *, n_frames: int) -> None:
+    """PC2 caches of the first ``n_frames`` frames (one pass over the frame files) and the Mesh
+    Cache modifiers that play them; for particles the cache runs before the grain nodes."""
+    if not cached:
+        return
+    frames: dict[str, list[np.ndarray]] = {oid: [] for _, oid, _, _ in cached}
+    for i in range(n_frames):
+        state = sim.frame(i)
+        for _, oid, _, is_mesh in cached:
+            s = state[oid]
+            frames[oid].append(points_to_blender(s.vertices if is_mesh else s.positions))
+    for k, oid, ob, is_mesh in cached:
+        cache = workdir / f"o{k}.pc2"
+        _write_pc2(cache, frames[oid])
+        mc = ob.modifiers.new("sim", "MESH_CACHE")
+        mc.cache_format = "PC2"
+        mc.filepath = str(cache)
+        mc.frame_start = 0.0
+        mc.play_mode = "SCENE"
+        mc.forward_axis, mc.up_axis = "POS_Y", "POS_Z"
+        if not is_mesh:
+            bpy.context.view_layer.objects.active = ob
+            ob.modifiers.move(len(ob.modifiers) - 1, 0)
+
+
 def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _Animated:
     """One Blender object per simulated object, animated by a PC2 cache where its vertex
     count is constant and by a frame-change handler where it is not."""
@@ -131,8 +157,11 @@ def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _A
     looks = {o["id"]: o for o in job["objects"]}
     animated = _Animated(sim)
     first = sim.frame(0)
+    cached = []
     for k, so in enumerate(sim.objects):
         look = looks[so.id]
+        if not look.get("draw", True):
+            continue
         st = first[so.id]
         is_mesh = so.kind is ObjectKind.MESH
         pts = st.vertices if is_mesh else st.positions
@@ -144,34 +173,18 @@ def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _A
         if is_mesh:
             me.materials.append(mat)
         else:
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            spacing = float(np.prod(np.maximum(hi - lo, 1e-3)) / max(len(pts), 1)) ** (1 / 3)
-            radius = float(job.get("particle_radius") or 0.55 * spacing)
+            radius = float(look["particle_radius"])
             surface = look["look"] in ("water", "mud")
             mod = ob.modifiers.new("particles", "NODES")
             mod.node_group = _particle_nodes(bpy, f"gn_{so.id}", radius, surface, mat)
         if so.static:
             continue
         count = so.n_vertices if is_mesh else so.n_particles
-        constant = count is not None and (not is_mesh or so.topology.value == "constant")
-        if constant:
-            frames = []
-            for i in range(sim.n_frames):
-                s = sim.frame(i)[so.id]
-                frames.append(points_to_blender(s.vertices if is_mesh else s.positions))
-            cache = workdir / f"o{k}.pc2"
-            _write_pc2(cache, frames)
-            mc = ob.modifiers.new("sim", "MESH_CACHE")
-            mc.cache_format = "PC2"
-            mc.filepath = str(cache)
-            mc.frame_start = 0.0
-            mc.play_mode = "SCENE"
-            mc.forward_axis, mc.up_axis = "POS_Y", "POS_Z"
-            if not is_mesh:      # the cache must deform the points before they become grains
-                bpy.context.view_layer.objects.active = ob
-                ob.modifiers.move(len(ob.modifiers) - 1, 0)
+        if count is not None and (not is_mesh or so.topology.value == "constant"):
+            cached.append((k, so.id, ob, is_mesh))
         else:
             animated.items.append((so.id, me, is_mesh))
+    _attach_caches(bpy, sim, cached, workdir, n_frames=min(sim.n_frames, max(job["frames"]) + 2))
     return animated
 
 
@@ -349,45 +362,75 @@ def annotations(passes: dict[str, np.ndarray], intr: dict[str, float], data: lis
     return out
 
 
+def instance_stats(seg: np.ndarray, names: dict[int, str]) -> dict[str, dict[str, Any]]:
+    """Visible pixel count and 2D box ``[u0, v0, u1, v1]`` [px, pixel edges] per object."""
+    out = {}
+    for sid, name in names.items():
+        ys, xs = np.nonzero(seg == sid)
+        out[name] = {"id": sid, "pixels": int(len(xs)),
+                     "bbox": [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
+                     if len(xs) else None}
+    return out
+
+
 def _cpu_s() -> float:
     return time.process_time()
 
 
-def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Path) -> list[dict]:
+def _render_frame(bpy, job: dict[str, Any], v: int, f: int, vdir: Path, workdir: Path,
+                  names: dict[int, str]) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """Render view ``v`` at frame ``f``: the PNG, then the annotation arrays (from the same
+    Cycles render, or from a 1-sample Cycles render after a preview engine)."""
     scene = bpy.context.scene
     settings = scene.render.image_settings
     data = [p for p in job["passes"] if p != "rgb"]
-    engine = job["engine"]
-    timings = []
-    for v, cam in enumerate(cams):
-        scene.camera = cam
-        vdir = out / f"view_{v:02d}"
-        (vdir / "rgb").mkdir(parents=True, exist_ok=True)
-        if data:
-            (vdir / "annotations").mkdir(parents=True, exist_ok=True)
-        for f in job["frames"]:
-            t0, c0 = time.perf_counter(), _cpu_s()
-            scene.frame_set(f)
-            _set_engine(bpy, engine, job)
+    t0, c0 = time.perf_counter(), _cpu_s()
+    scene.frame_set(f)
+    _set_engine(bpy, job["engine"], job)
+    bpy.ops.render.render()
+    img = bpy.data.images["Render Result"]
+    settings.media_type = "IMAGE"
+    settings.file_format, settings.color_mode, settings.color_depth = "PNG", "RGB", "8"
+    img.save_render(str(vdir / "rgb" / f"{f:06d}.png"), scene=scene)
+    t1, c1 = time.perf_counter(), _cpu_s()
+    stat = None
+    if data:
+        if job["engine"] != "cycles":
+            _set_engine(bpy, "cycles", job, data_only=True)
             bpy.ops.render.render()
             img = bpy.data.images["Render Result"]
-            settings.media_type = "IMAGE"
-            settings.file_format, settings.color_mode, settings.color_depth = "PNG", "RGB", "8"
-            img.save_render(str(vdir / "rgb" / f"{f:06d}.png"), scene=scene)
-            t1, c1 = time.perf_counter(), _cpu_s()
-            if data:
-                if engine != "cycles":
-                    _set_engine(bpy, "cycles", job, data_only=True)
-                    bpy.ops.render.render()
-                    img = bpy.data.images["Render Result"]
-                settings.media_type = "MULTI_LAYER_IMAGE"
-                settings.color_depth = "32"
-                exr = workdir / "passes.exr"
-                img.save_render(str(exr), scene=scene)
-                ann = annotations(read_exr(exr), job["views"][v]["intrinsics"], data)
-                np.savez_compressed(vdir / "annotations" / f"{f:06d}.npz", **ann)
-            timings.append({"view": v, "frame": f, "rgb_wall_s": t1 - t0, "rgb_cpu_s": c1 - c0,
-                            "wall_s": time.perf_counter() - t0, "cpu_s": _cpu_s() - c0})
+        settings.media_type = "MULTI_LAYER_IMAGE"
+        settings.color_depth = "32"
+        exr = workdir / "passes.exr"
+        img.save_render(str(exr), scene=scene)
+        ann = annotations(read_exr(exr), job["views"][v]["intrinsics"], data)
+        np.savez_compressed(vdir / "annotations" / f"{f:06d}.npz", **ann)
+        if "segmentation" in ann:
+            stat = {"frame": f, "objects": instance_stats(ann["segmentation"], names)}
+    timing = {"view": v, "frame": f, "rgb_wall_s": t1 - t0, "rgb_cpu_s": c1 - c0,
+              "wall_s": time.perf_counter() - t0, "cpu_s": _cpu_s() - c0}
+    return timing, stat
+
+
+def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Path) -> list[dict]:
+    """Every (view, frame); returns per-image timings (wall seconds, core-seconds)."""
+    names = {o["segmentation_id"]: o["id"] for o in job["objects"] if "of" not in o}
+    timings = []
+    for v, cam in enumerate(cams):
+        bpy.context.scene.camera = cam
+        vdir = out / f"view_{v:02d}"
+        (vdir / "rgb").mkdir(parents=True, exist_ok=True)
+        if len(job["passes"]) > 1:
+            (vdir / "annotations").mkdir(parents=True, exist_ok=True)
+        stats = []
+        for f in job["frames"]:
+            timing, stat = _render_frame(bpy, job, v, f, vdir, workdir, names)
+            timings.append(timing)
+            if stat is not None:
+                stats.append(stat)
+        if stats:
+            (vdir / "instances.json").write_text(json.dumps({"frames": stats}, indent=1),
+                                                 encoding="utf-8")
     return timings
 
 

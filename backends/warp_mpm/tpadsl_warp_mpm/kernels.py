@@ -166,8 +166,16 @@ def mpm_p2g(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
     fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
     w = mpm_weights(fx)
     mp = mass[p]
-    tau = mpm_kirchhoff(F[p], Jp[p], C[p], materials[mat[p]])
-    affine = (-dt * vol[p] * 4.0 * inv_dx * inv_dx) * tau + mp * C[p]
+    m = materials[mat[p]]
+    Cp = C[p]
+    tau = wp.mat33()
+    if m.kind == M_FLUID:        # no F (nor SVD) for fluids: fewer bytes per particle
+        J = Jp[p]
+        pr = m.bulk / m.gamma * (wp.pow(J, -m.gamma) - 1.0)
+        tau = J * (-pr * wp.identity(n=3, dtype=float) + m.visc * (Cp + wp.transpose(Cp)))
+    else:
+        tau = mpm_kirchhoff(F[p], Jp[p], Cp, m)
+    affine = (-dt * vol[p] * 4.0 * inv_dx * inv_dx) * tau + mp * Cp
     mv = mp * v[p]
     for i in range(3):
         for j in range(3):
@@ -306,17 +314,20 @@ def mpm_project(Fn: wp.mat33, Jp_old: float, C: wp.mat33, dt: float, m: Material
             jp = wp.clamp(Jp_old * (s[0] * s[1] * s[2]) / (sc[0] * sc[1] * sc[2]), 0.6, 20.0)
             Fr = U * wp.diag(sc) * wp.transpose(V)
         elif m.kind == M_SAND:
+            # Klar et al. 2016 with their volume correction: Jp holds the log-volume a
+            # dilated particle must regain before it carries stress again
             e = mpm_log_sigma(s)
-            tr = e[0] + e[1] + e[2]
+            tr = e[0] + e[1] + e[2] + Jp_old
             eh = e - wp.vec3(tr / 3.0)
-            neh = wp.length(eh)
+            neh = wp.length(eh) + 1.0e-20
             if tr >= 0.0:
                 Fr = U * wp.transpose(V)       # expansion: stress-free, cohesionless
-            elif neh > 1.0e-12:
+                jp = tr
+            else:
+                jp = 0.0
                 dg = neh + (3.0 * m.lam + 2.0 * m.mu) / (2.0 * m.mu) * tr * m.alpha
-                if dg > 0.0:
-                    e = e - (dg / neh) * eh
-                    Fr = U * wp.diag(mpm_exp_vec(e)) * wp.transpose(V)
+                e = e - (wp.max(dg, 0.0) / neh) * eh
+                Fr = U * wp.diag(mpm_exp_vec(e)) * wp.transpose(V)
         elif m.kind == M_MUD:
             e = mpm_log_sigma(s)
             tr = e[0] + e[1] + e[2]
@@ -377,8 +388,11 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                 wp.atomic_add(escaped, 0, 1)
                 xn[a] = wp.clamp(xn[a], safe_lo[a], safe_hi[a])
         x[p] = xn
-        Fn = (wp.identity(n=3, dtype=float) + dt * nC) * F[p]
-        F[p] = mpm_project(Fn, Jp[p], nC, dt, m, Jp, p)
+        if m.kind == M_FLUID:
+            Jp[p] = Jp[p] * (1.0 + dt * (nC[0, 0] + nC[1, 1] + nC[2, 2]))
+        else:
+            Fn = (wp.identity(n=3, dtype=float) + dt * nC) * F[p]
+            F[p] = mpm_project(Fn, Jp[p], nC, dt, m, Jp, p)
 
 
 # ---- near-rigid bodies ------------------------------------------------------------------------

@@ -21,7 +21,7 @@ class FrameWriter:
     """Declares objects on a SimResultWriter and writes one frame at a time."""
 
     def __init__(self, writer, solver, setup, dyn, *, surfaces: bool = True,
-                 velocities: bool = True):
+                 velocities: bool = True, rest_surfaces: dict | None = None):
         from scipy.spatial import cKDTree
 
         from .particles import sdf_kind
@@ -50,7 +50,10 @@ class FrameWriter:
             if is_surface(o.material):
                 writer.add_mesh(sid)
             else:
-                v, f = sdf_mesh(sdf_kind(o.shape), o.center, 0.5 * o.size, solver.dx / 2)
+                if rest_surfaces and o.id in rest_surfaces:
+                    v, f = rest_surfaces[o.id]
+                else:
+                    v, f = sdf_mesh(sdf_kind(o.shape), o.center, 0.5 * o.size, solver.dx / 2)
                 writer.add_mesh(sid, faces=f)
                 idx = np.nonzero(owner == k)[0]
                 xs = x0[idx].astype(np.float64)

@@ -27,7 +27,10 @@ class SimulatorWarpMpm(Simulator):
     boundary (fraction of the domain size); ``max_substeps`` per frame before giving up;
     ``sort_every`` frames between particle sorts; ``use_graph`` CUDA graph capture;
     ``rigid_projection`` (experimental, off) projects near-rigid objects' particle velocities
-    onto rigid motion every substep instead of relying on their capped stiffness alone.
+    onto rigid motion every substep instead of relying on their capped stiffness alone;
+    ``geometry``: ``assets`` fills each object's mesh with tpadsl.assets (mesh-interior
+    particles, the same surface the renderer uses), ``analytic`` uses this backend's analytic
+    shapes, ``auto`` (default) the former when tpadsl.assets imports.
     """
 
     name: ClassVar[str] = "warp-mpm"
@@ -42,19 +45,23 @@ class SimulatorWarpMpm(Simulator):
     def __init__(self, *, resolution: int = 64, ppc: int = 2, cfl: float = 0.4,
                  wave_cfl: float = 0.4, duration: float | None = None, surfaces: bool = True,
                  floor_margin: float = 0.5, max_substeps: int = 4000, sort_every: int = 4,
-                 use_graph: bool = True, velocities: bool = True, rigid_projection: bool = False):
+                 use_graph: bool = True, velocities: bool = True, rigid_projection: bool = False,
+                 geometry: str = "auto"):
         if not (isinstance(resolution, int) and 8 <= resolution <= 1024):
             raise BackendError(f"warp-mpm: resolution must be an int in [8, 1024], got {resolution!r}")
         if not (isinstance(ppc, int) and 1 <= ppc <= 4):
             raise BackendError(f"warp-mpm: ppc must be an int in [1, 4], got {ppc!r}")
         if not (0 < cfl <= 1 and 0 < wave_cfl <= 1):
             raise BackendError(f"warp-mpm: cfl and wave_cfl must be in (0, 1], got {cfl}, {wave_cfl}")
+        if geometry not in ("auto", "assets", "analytic"):
+            raise BackendError(f"warp-mpm: geometry must be auto, assets or analytic, got {geometry!r}")
         if duration is not None and not duration > 0:
             raise BackendError(f"warp-mpm: duration must be positive, got {duration!r}")
         self.resolution, self.ppc, self.cfl, self.wave_cfl = resolution, ppc, cfl, wave_cfl
         self.duration, self.surfaces, self.floor_margin = duration, surfaces, floor_margin
         self.max_substeps, self.sort_every, self.use_graph = max_substeps, sort_every, use_graph
         self.velocities, self.rigid_projection = velocities, rigid_projection
+        self.geometry = geometry
         self._cache_dir: Path | None = None
 
     def prepare(self, *, cache_dir: Path, device: str) -> None:
@@ -72,7 +79,7 @@ class SimulatorWarpMpm(Simulator):
     def build(self, scene: Mapping[str, Any], *, device: str):
         """(setup, solver, blocks info) for a scene, particles uploaded to ``device``."""
         from .materials import MaterialKind
-        from .particles import fill_shape, shape_sdf, sdf_kind
+        from .particles import fill_shape, shape_sdf
         from .scene import colliders_for, grid_for, read_scene
         from .solver import MpmSolver, ParticleBlock
 
@@ -88,8 +95,15 @@ class SimulatorWarpMpm(Simulator):
                            sort_every=self.sort_every, use_graph=self.use_graph)
         h = dx / self.ppc
         blocks, body = [], 0
+        geometry = self._geometry()
+        raw = {str(o.get("id")): o for o in scene["objects"]}
+        self.rest_surfaces = {}
         for k, o in enumerate(dyn):
-            x, vol = fill_shape(o.shape, o.center, o.size, h, device="cpu")
+            if geometry == "assets":
+                x, vol, surf = _asset_particles(raw[o.id], scene, h, o.material.density)
+                self.rest_surfaces[o.id] = surf
+            else:
+                x, vol = fill_shape(o.shape, o.center, o.size, h, device="cpu")
             keep = np.ones(len(x), bool)
             for c in colliders:       # particles never start inside a static collider
                 keep &= shape_sdf(c.shape, x - np.asarray(c.center), np.asarray(c.half)) > 0
@@ -104,6 +118,15 @@ class SimulatorWarpMpm(Simulator):
             body += rigid
         solver.set_particles(blocks)
         return setup, solver, dyn
+
+    def _geometry(self) -> str:
+        if self.geometry != "auto":
+            return self.geometry
+        try:
+            import tpadsl.assets  # noqa: F401
+        except ImportError:
+            return "analytic"
+        return "assets"
 
     # ---- running ----
     def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
@@ -121,7 +144,7 @@ class SimulatorWarpMpm(Simulator):
         params = {
             "method": "MLS-MPM (quadratic B-splines, APIC)", "dx": solver.dx,
             "grid_origin": solver.origin.tolist(), "grid_shape": list(solver.shape),
-            "ppc": self.ppc, "cfl": self.cfl, "wave_cfl": self.wave_cfl,
+            "geometry": self._geometry(), "ppc": self.ppc, "cfl": self.cfl, "wave_cfl": self.wave_cfl,
             "n_particles": solver.n, "gravity": setup.accel.tolist(),
             "boundary": setup.boundary, "condition": setup.condition,
             "friction": setup.friction, "walls": {"lo": list(solver.walls.lo),
@@ -135,7 +158,7 @@ class SimulatorWarpMpm(Simulator):
         with self.open_result(scene, out_dir=out_dir, device=device, fps=fps,
                               parameters=params) as w:
             fw = FrameWriter(w, solver, setup, dyn, surfaces=self.surfaces,
-                             velocities=self.velocities)
+                             velocities=self.velocities, rest_surfaces=self.rest_surfaces)
             fw.write(0)
             for f in range(1, n_frames):
                 nsub, dt = solver.advance(1.0 / fps, frame=f)
@@ -147,6 +170,23 @@ class SimulatorWarpMpm(Simulator):
             w.set_timing(wall_s=wall, substeps=max(1, round(total_sub / max(1, n_frames - 1))),
                          dt=float(min(dts)) if dts else 1.0 / fps)
         return w.close()
+
+
+def _asset_particles(obj, scene, h: float, density: float):
+    """(positions [m], volumes [m^3], rest surface (V, F)) of an object from tpadsl.assets."""
+    from tpadsl.assets import AssetError, prepare_object
+
+    try:
+        ps = prepare_object(obj, scene=scene, kind="particles", spacing=h, density=density).artefact
+        surf = prepare_object(obj, scene=scene, kind="surface").artefact
+    except AssetError as exc:
+        raise BackendError(f"warp-mpm: object {obj.get('id')!r}: {exc}") from exc
+    x = np.asarray(ps.positions, np.float64)
+    vol = np.asarray(ps.volumes, np.float64)
+    if len(x) == 0:           # thinner than the spacing: one particle carrying its volume
+        x = np.asarray(surf.vertices, np.float64).mean(0, keepdims=True)
+        vol = np.array([h ** 3])
+    return x, vol, (np.asarray(surf.vertices, np.float32), np.asarray(surf.faces, np.int32))
 
 
 def _energy_limit(solver, setup) -> float:

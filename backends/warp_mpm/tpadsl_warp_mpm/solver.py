@@ -170,6 +170,7 @@ class MpmSolver:
         jp = np.ones(n, np.float32)
         kinds = np.array([int(m.kind) for m in self.materials])
         jp[kinds[mat] == int(MaterialKind.FRACTURE)] = 0.0     # damage starts at 0
+        jp[kinds[mat] == int(MaterialKind.SAND)] = 0.0         # no volume correction yet
         self.n = n
         self.x = wp.array(x, dtype=wp.vec3, device=d)
         self.v = wp.array(v, dtype=wp.vec3, device=d)
@@ -350,7 +351,8 @@ class MpmSolver:
         return self._unsort(self.F.numpy())
 
     def plastic(self) -> np.ndarray:
-        """Per-particle scalar: J (fluid), plastic J (snow), damage (fracture)."""
+        """Per-particle scalar: J (fluid), plastic J (snow), log-volume correction (sand),
+        damage (fracture); 1 for elastic and rigid."""
         return self._unsort(self.Jp.numpy())
 
     def masses(self) -> np.ndarray:

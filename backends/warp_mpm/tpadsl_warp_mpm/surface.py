@@ -23,7 +23,7 @@ def _marching_cubes(field: np.ndarray | object, threshold: float, lower, upper, 
     return v, f
 
 
-def _orient_outward(v: np.ndarray, f: np.ndarray, inside_positive: bool) -> np.ndarray:
+def _orient_outward(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Faces counter-clockwise seen from outside (positive enclosed volume)."""
     if len(f) == 0:
         return f
@@ -48,7 +48,7 @@ def sdf_mesh(kind: str, center, half, h: float, *, device: str = "cpu"):
     d = shape_sdf(kind, pts, half, device=device).reshape(tuple(n))
     v, f = _marching_cubes(d, 0.0, lo, hi, device)
     v = v + np.asarray(center, np.float32)
-    return v, _orient_outward(v, f, inside_positive=False)
+    return v, _orient_outward(v, f)
 
 
 class SurfaceExtractor:
@@ -78,4 +78,4 @@ class SurfaceExtractor:
             s.x, s.vol, s.owner, owner_index, wp.vec3(*lo), h, field])
         hi_grid = lo + (n - 1) * h
         v, f = _marching_cubes(field, self.threshold, lo, hi_grid, s.device)
-        return v, _orient_outward(v, f, inside_positive=True)
+        return v, _orient_outward(v, f)
