@@ -4,8 +4,10 @@
                                            [--meshes DIR] [--only NAME ...] [--no-builtins]
 
 Cold: a fresh artefact cache (a temporary directory), so every tet mesh is made by fTetWild, every
-particle fill and SDF by Warp. Cached: the same preparation again from that cache. Columns are
-seconds; "load" is reading, cleaning and normalising the surface (never cached).
+particle fill and SDF by Warp. Cached: the same preparation again in the same process (artefacts
+from the cache, the surface from the in-process memo; a new process reads the mesh file once more:
+the "load" column of the cold pass). Columns are seconds; "load" is reading, cleaning and
+normalising the surface (never written to the artefact cache).
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ def main(argv=None) -> int:
                 try:
                     r = _prepare_all(shape, lib, cache, args)
                 except AssetError as e:
-                    print(f"{name:24s} {label:6s} error: {e}")
+                    print(f"{name:24s} {label:6s} {e}")
                     break
                 total = r["load"] + r["tet"] + r["particles"] + r["sdf"]
                 totals[label] += total

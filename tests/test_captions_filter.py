@@ -250,3 +250,13 @@ def test_conceptnet_source_in_the_pipeline(default, tmp_path):
                 if sub["source"] == "conceptnet":
                     assert sub["synset"] is None and sub["lemma"] in ("globe", "die", "drum")
     assert sources == {"wordnet", "conceptnet"}
+
+
+def test_same_seed_same_captions_with_the_filter(default, sim):
+    """A scene's captions do not depend on the other scenes captioned in the same call."""
+    prog, scenes = default
+    cap = Captioner(prog.ir, config=CaptionConfig(n=8), similarity=sim)
+    some = scenes[20:24]
+    together = cap.describe_many(some, rngs=[caption_rng(s) for s in some])
+    alone = [cap.describe(s, rng=caption_rng(s)) for s in reversed(some)][::-1]
+    assert together == alone

@@ -356,6 +356,21 @@ class Library:
             out.extend(self.thingi10k.entries())
         return out
 
+    def source_path(self, shape_id: str) -> Path | None:
+        """The file a non-built-in shape id would load, without loading it (None if unknown)."""
+        prefix = shape_id.split(":", 1)[0] if ":" in shape_id else ""
+        if prefix == "file":
+            return Path(shape_id.split(":", 1)[1])
+        if prefix == "mesh":
+            for f in self.folders:
+                e = f.get(shape_id)
+                if e is not None:
+                    return Path(e.path)
+        if prefix == "thingi10k" and self.thingi10k is not None:
+            fid = shape_id.split(":", 1)[1]
+            return self.thingi10k._files().get(int(fid)) if fid.isdigit() else None
+        return None
+
     def resolve(self, shape_id: str) -> ShapeSource:
         if not isinstance(shape_id, str) or not shape_id:
             raise UnknownShapeError(f"bad shape id {shape_id!r}: expected a string")

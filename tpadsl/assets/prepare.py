@@ -8,6 +8,8 @@ placed mesh's AABB centred at the object's ``binds.position`` and fitting its ``
 from __future__ import annotations
 
 import math
+import os
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -124,19 +126,39 @@ def object_spec(obj, *, scene: dict | None = None, _nodes=None) -> ObjectSpec:
 
 # ---- canonical meshes --------------------------------------------------------------------------
 
-_CANON: dict[tuple, tuple] = {}
+_CANON: "OrderedDict[tuple, tuple]" = OrderedDict()
+_CANON_MAX = 64
+
+
+def _memo_key(shape_id: str, library: Library):
+    """Built-ins by id; files by id, real path, size and modification time (an edit reloads)."""
+    if ":" not in shape_id or shape_id.startswith("gen:"):
+        return (shape_id,)
+    try:
+        path = library.source_path(shape_id)
+        st = os.stat(path) if path is not None else None
+    except (OSError, ValueError):
+        return None
+    if st is None:
+        return None
+    roots = tuple(sorted({str(r) for r in library.roots} | {str(f.folder) for f in library.folders}))
+    return (shape_id, os.path.realpath(path), st.st_size, st.st_mtime_ns, roots)
 
 
 def canonical(shape_id: str, library: Library) -> tuple[ShapeSource, Any, str]:
-    """``(source, canonical trimesh, canonical content hash)`` of a shape (built-ins memoised)."""
-    memo = shape_id if ":" not in shape_id or shape_id.startswith("gen:") else None
+    """``(source, canonical trimesh, canonical content hash)`` of a shape, memoised in-process
+    (a mesh file is read once per process while it is unchanged)."""
+    memo = _memo_key(shape_id, library)
     if memo is not None and memo in _CANON:
+        _CANON.move_to_end(memo)
         return _CANON[memo]
     src = library.resolve(shape_id)
     can = normalize.canonicalize(src.mesh, up=src.up)
     out = (src, can, mesh_hash(can.vertices, can.faces))
     if memo is not None:
         _CANON[memo] = out
+        while len(_CANON) > _CANON_MAX:
+            _CANON.popitem(last=False)
     return out
 
 

@@ -33,7 +33,7 @@ class TetQuality:
     optimize: bool = True
     stop_energy: float = 10.0
     num_opt_iter: int = 80
-    max_faces: int = 20000     # denser inputs are first decimated (quadric error) to this many triangles
+    max_faces: int = 5000      # denser inputs are first decimated (quadric error) to this many triangles
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -43,7 +43,7 @@ class TetQuality:
 # finer meshes, so that the absolute edge length stays within about 1-2 cm. "coarse" is for tests
 # and previews.
 QUALITY: dict[str, TetQuality] = {
-    "coarse": TetQuality(edge_length_fac=0.12, epsilon=2e-3, optimize=False, max_faces=8000),
+    "coarse": TetQuality(edge_length_fac=0.12, epsilon=2e-3, optimize=False, max_faces=3000),
     "Small": TetQuality(edge_length_fac=0.08),
     "Medium": TetQuality(edge_length_fac=0.065),
     "Large": TetQuality(edge_length_fac=0.05),
@@ -106,9 +106,10 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
 def decimate(vertices, faces, max_faces: int):
     """The surface with at most ``max_faces`` triangles (quadric decimation, fast-simplification).
 
-    fTetWild's running time grows quickly with the input's triangle count (the 70k-triangle
-    Stanford bunny takes minutes), while its envelope (``epsilon``) already allows the surface
-    to move; decimating first keeps the result within the same tolerance in a fraction of the time.
+    fTetWild's running time grows quickly with the input's triangle count (on 2 cores the
+    13k-triangle cheburashka takes about 280 s at the Medium preset, 46 s decimated to 5000; the
+    70k-triangle bunny several minutes even coarse), while its envelope (``epsilon``) already lets
+    the surface move; decimating first keeps the volume within a fraction of a percent.
     """
     faces = np.asarray(faces)
     if max_faces <= 0 or len(faces) <= max_faces:

@@ -131,7 +131,7 @@ class Captioner:
     def describe_many(self, scenes: list, *, rngs: list, n: int | None = None) -> list[list[dict]]:
         """Captions of several scenes; the similarity model runs once over all of them."""
         records, pending = [], []
-        for scene, rng in zip(scenes, rngs):
+        for k, (scene, rng) in enumerate(zip(scenes, rngs)):
             t_rng, s_rng = rng.spawn(2)
             recs = []
             for t, text, spans in self.templates(scene, rng=t_rng, n=n):
@@ -144,7 +144,7 @@ class Captioner:
                     pieces, subs = sub.substitute(t, s_rng)
                     if subs:
                         vtext, vspans = render(pieces)
-                        pending.append((rec, vtext, vspans, subs))
+                        pending.append((k, rec, vtext, vspans, subs))
                     else:
                         rec["provenance"].append({"stage": "synonyms", "substitutions": [], "text": text})
                 recs.append(rec)
@@ -154,9 +154,16 @@ class Captioner:
         return records
 
     def _filter(self, pending: list) -> None:
+        """Score substituted captions. Each scene's sentences are encoded as one batch of their own,
+        so a scene's scores (and captions) do not depend on which other scenes are captioned with it."""
         sim = self.similarity
-        scores = sim.similarity([p[0]["text"] for p in pending], [p[1] for p in pending]) if sim and pending else None
-        for k, (rec, vtext, vspans, subs) in enumerate(pending):
+        scores = None
+        if sim and pending:
+            scores = []
+            for k in dict.fromkeys(p[0] for p in pending):
+                mine = [p for p in pending if p[0] == k]
+                scores.extend(sim.similarity([p[1]["text"] for p in mine], [p[2] for p in mine]).tolist())
+        for k, (_, rec, vtext, vspans, subs) in enumerate(pending):
             stage = {"stage": "synonyms", "text": vtext, "substitutions": subs}
             if scores is None:
                 stage.update(similarity=None, kept=True, filter="disabled")

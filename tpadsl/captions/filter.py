@@ -64,7 +64,6 @@ class FilterSimilarity:
         self.device = device
         self.batch_size = batch_size
         self._model = None
-        self._cache: dict = {}
 
     @property
     def model(self):
@@ -83,24 +82,21 @@ class FilterSimilarity:
         return self._model
 
     def embed(self, texts: list[str]) -> np.ndarray:
-        """Unit-norm embeddings (rows), cached per text."""
-        todo = [t for t in dict.fromkeys(texts) if t not in self._cache]
-        if todo:
-            e = self.model.encode(todo, batch_size=self.batch_size, normalize_embeddings=True,
-                                  convert_to_numpy=True, show_progress_bar=False)
-            for t, v in zip(todo, e):
-                self._cache[t] = v
-            if len(self._cache) > 50000:
-                self._cache.clear()
-        return np.stack([self._cache[t] for t in texts]) if texts else np.zeros((0, 0))
+        """Unit-norm embeddings (rows). Not cached: an embedding computed in another batch can
+        differ in the last bits, and a score at the threshold must not depend on that."""
+        if not texts:
+            return np.zeros((0, 0))
+        return self.model.encode(list(texts), batch_size=self.batch_size, normalize_embeddings=True,
+                                 convert_to_numpy=True, show_progress_bar=False)
 
     def similarity(self, templates: list[str], paraphrases: list[str]) -> np.ndarray:
-        """Cosine similarity of each pair."""
+        """Cosine similarity of each pair (both lists encoded in one batch)."""
         if len(templates) != len(paraphrases):
             raise CaptionError("similarity: templates and paraphrases differ in number")
         if not templates:
             return np.zeros(0)
-        a, b = self.embed(list(templates)), self.embed(list(paraphrases))
+        e = self.embed(list(templates) + list(paraphrases))
+        a, b = e[: len(templates)], e[len(templates):]
         return np.clip(np.sum(a * b, axis=1), -1.0, 1.0)
 
     def keep(self, score: float) -> bool:
