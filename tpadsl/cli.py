@@ -8,13 +8,12 @@ run with ``--traceback`` and report it).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
-from .errors import SceneFormatError, TpaError
+from .errors import TpaError
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -109,13 +108,8 @@ def load_program(path: str, include=()):
     from .compile import Program, compile_file
     p = Path(path)
     if p.suffix == ".json":
-        try:
-            ir = json.loads(p.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise SceneFormatError(f"cannot read {p}: {exc.strerror}")
-        except json.JSONDecodeError as exc:
-            raise SceneFormatError(f"{p}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}")
-        return Program.from_ir(ir)
+        from .jsonfile import read_json
+        return Program.from_ir(read_json(p, what="IR file"))
     return compile_file(p, search_path=list(include))
 
 

@@ -14,7 +14,6 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from . import __version__, ast
 from .errors import (ErrorSink, TpaCycleError, TpaError, TpaNameError, TpaTypeError, TpaUnsatisfiableError,

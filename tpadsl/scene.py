@@ -39,7 +39,6 @@ def _jsonv(v, is_int=False):
 def build_scene(sampler, *, tree, objs, chosen, ctx, seed, index, attempts, reassigned) -> dict:
     """The JSON-ready dict of one scene (called by the sampler)."""
     ir = sampler.ir
-    pools = ir["pools"]
 
     def node_json(n):
         out = {"id": n["id"], "symbol": n["symbol"]}
@@ -176,13 +175,9 @@ def validate(scene: dict, *, source: str = "<scene>") -> None:
 
 def read_scene(path) -> dict:
     """Read and validate a scene file."""
+    from .jsonfile import read_json
     p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SceneFormatError(f"cannot read {p}: {exc.strerror}")
-    except json.JSONDecodeError as exc:
-        raise SceneFormatError(f"{p}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}")
+    data = read_json(p, what="scene file")
     if not isinstance(data, dict) or data.get("format") != SCENE_FORMAT:
         raise SceneFormatError(f"{p}: not a tpadsl scene file")
     validate(data, source=str(p))

@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..jsonfile import read_json
 from .errors import AssetError
 
 
@@ -120,12 +121,7 @@ def _prepare(args, cache, library) -> int:
                               file=sys.stderr)
     else:
         for f in _scene_files(args.inputs):
-            try:
-                scene = json.loads(f.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError) as exc:
-                raise AssetError(f"{f}: cannot read scene file: {exc}") from exc
-            except json.JSONDecodeError as exc:
-                raise AssetError(f"{f}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from exc
+            scene = read_json(f, error=AssetError, what="scene file")
             t = time.perf_counter()
             out = prepare_scene(scene, kinds=kinds, cache=cache, library=library, quality=args.quality,
                                 spacing=args.spacing, resolution=args.resolution)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import shapes
+from ..jsonfile import read_json
 from .errors import AssetError, MeshDegenerateError, MeshLoadError, MeshPathError, UnknownShapeError
 
 MESH_EXTENSIONS = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
@@ -171,12 +171,7 @@ class MeshFolder:
         if not man.is_file():
             return {f"mesh:{p.stem}": LibraryEntry(shape_id=f"mesh:{p.stem}", path=str(p), nouns=(p.stem,))
                     for p in sorted(self.folder.iterdir()) if p.suffix.lower() in MESH_EXTENSIONS}
-        try:
-            doc = json.loads(man.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError) as exc:
-            raise AssetError(f"{man}: cannot read mesh manifest: {exc}") from exc
-        except json.JSONDecodeError as exc:
-            raise AssetError(f"{man}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from exc
+        doc = read_json(man, error=AssetError, what="mesh manifest")
         if not isinstance(doc, dict) or not isinstance(doc.get("meshes"), list):
             raise AssetError(f"{man}: a mesh manifest is an object with a 'meshes' list")
         out: dict[str, LibraryEntry] = {}
