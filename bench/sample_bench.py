@@ -4,7 +4,9 @@
     python bench/sample_bench.py [--n 10000] [--n-small 10000]
 
 "sample" is the sampler alone (scene dicts in memory); "sample+json" adds the canonical JSON text
-each scene file holds. Single process; `tpadsl sample --workers K` scales it across cores.
+each scene file holds. Rates are per CPU-second of this one process (time.process_time), i.e.
+per core, which is what the targets ask and what a shared machine's load disturbs least; the
+wall-clock rate is printed beside. `tpadsl sample --workers K` scales across cores.
 """
 
 from __future__ import annotations
@@ -29,19 +31,19 @@ def bench(path: str, n: int, label: str) -> None:
     sampler = Sampler(prog, source=path)
     sampler.sample(seed=0, index=0)  # warm caches
     attempts = Counter()
-    t0 = time.perf_counter()
+    c0, w0 = time.process_time(), time.perf_counter()
     for i in range(n):
         attempts[sampler.sample(seed=1, index=i)["attempts"]] += 1
-    t_sample = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    c_sample, w_sample = time.process_time() - c0, time.perf_counter() - w0
+    c0 = time.process_time()
     nbytes = 0
     for i in range(n):
         nbytes += len(dumps(sampler.sample(seed=1, index=i)))
-    t_json = time.perf_counter() - t0
+    c_json = time.process_time() - c0
     mean_att = sum(k * v for k, v in attempts.items()) / n
-    print(f"{label:>8}: compile {t_compile * 1e3:7.1f} ms | sample {n / t_sample:8.0f} scenes/s | "
-          f"sample+json {n / t_json:8.0f} scenes/s | {nbytes / n / 1024:5.1f} KiB/scene | "
-          f"mean attempts {mean_att:.2f}")
+    print(f"{label:>8}: compile {t_compile * 1e3:6.1f} ms | sample {n / c_sample:6.0f} scenes/s per core "
+          f"(wall {n / w_sample:6.0f}/s) | sample+json {n / c_json:6.0f}/s per core | "
+          f"{nbytes / n / 1024:4.1f} KiB/scene | mean attempts {mean_att:.2f}")
 
 
 def main() -> None:

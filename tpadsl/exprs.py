@@ -431,6 +431,9 @@ def _build_call(e, memo):
 def build_region(e: dict) -> Callable:
     """A closure ``r(ctx) -> region`` bounding every value the expression can take."""
     k = e["k"]
+    if k not in ("num", "str") and not is_random(e):
+        f = build(e, memo=False)  # deterministic: evaluating it is exact and much faster
+        return lambda ctx: R.point(f(ctx))
     if k in ("num", "str"):
         v = e["v"]
         reg = R.point(tuple(float(x) for x in v) if isinstance(v, list) else (float(v) if k == "num" else v))

@@ -17,14 +17,14 @@ import numpy as np
 from .compile import Program
 from .constraints import KINDS, holds
 from .errors import SampleError
-from .exprs import build, build_region
+from .exprs import build, build_region, walk
 from .functions import direction_in_band, v_angle, v_norm, v_normalize
 from . import regions as R
 from .scene import build_scene
 
 MAX_ATTEMPTS = 200
 MAX_PASSES = 6
-REJECT_TRIES = 3
+REJECT_TRIES = 2
 PLACE_TRIES = 25
 MAX_DEPTH = 32
 MAX_NODES = 10_000
@@ -84,6 +84,9 @@ class _Label:
         self.name = lab["name"]
         self.value = build(lab["expr"], memo=False)
         self.region = build_region(lab["expr"])
+        if not any(n["k"] in ("feat", "ref", "let") for n in walk(lab["expr"])):
+            fixed = self.region(None)  # the support reads nothing from the scene: compute it once
+            self.region = lambda ctx: fixed
         self.span = lab["span"]
 
 
@@ -611,9 +614,9 @@ class Sampler:
             labs = f.case(o)[0]
             v = o.values[key]
             cur = o.labels[key]
-            regions = [(lab.name, lab.region(ctx)) for lab in labs]
-            if any(n == cur and r.contains(v) for n, r in regions):
+            if any(lab.name == cur and lab.region(ctx).contains(v) for lab in labs):
                 continue
+            regions = [(lab.name, lab.region(ctx)) for lab in labs]
             inside = [n for n, r in regions if r.contains(v)]
             new = inside[0] if inside else min(regions, key=lambda nr: nr[1].distance(v))[0]
             if new != cur:
