@@ -53,6 +53,15 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("backends", help="list installed simulator and renderer backends")
     b.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
+    m = sub.add_parser("simulate", help="simulate scene files with a simulator of their family")
+    m.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (results go to <dir>/<name>/sim)")
+    m.add_argument("--backend", help="simulator backend name (default: any installed one of the scene's family)")
+    m.add_argument("--device", default="cpu", help="cpu (default) or cuda[:N]")
+    m.add_argument("--duration", type=float, help="simulated seconds (default: the scene's total frames / fps)")
+    m.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a backend option, e.g. --set resolution=48 (value read as JSON when it parses)")
+    m.add_argument("--overwrite", action="store_true", help="replace existing results")
+
     r = sub.add_parser("render", help="render scenes to multi-view videos and ground truth (Blender)")
     r.add_argument("scene_dir", metavar="SCENE_DIR",
                    help="scene file, directory with scene.json, or directory of scene_*.json files")
@@ -185,6 +194,61 @@ def _cmd_vocab(args) -> int:
 
 
 _COMMANDS.update(describe=_cmd_describe, vocab=_cmd_vocab)
+
+
+def _cmd_simulate(args) -> int:
+    import json
+    import shutil
+
+    from .backends import SimulationFailed, find_simulator, load_backend
+    from .paths import cache_dir
+    from .scene import read_scene
+    from .simresult import result_dir
+    options = {}
+    for kv in args.set:
+        key, eq, value = kv.partition("=")
+        if not eq or not key:
+            print(f"tpadsl simulate: --set needs KEY=VALUE, got {kv!r}", file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
+    if args.duration is not None:
+        options["duration"] = args.duration
+    failed = 0
+    sims: dict = {}
+    try:
+        for path in map(Path, args.scenes):
+            scene = read_scene(path)
+            family = scene["simulator"]
+            key = args.backend or family
+            if key not in sims:
+                sim = load_backend(args.backend, **options) if args.backend else find_simulator(family, **options)
+                sim.prepare(cache_dir=cache_dir("sim"), device=args.device)
+                sims[key] = sim
+            out = path.parent / path.stem
+            if result_dir(out).exists():
+                if not args.overwrite:
+                    print(f"{path}: result exists in {result_dir(out)} (use --overwrite)", file=sys.stderr)
+                    continue
+                shutil.rmtree(result_dir(out))
+            t0 = time.perf_counter()
+            try:
+                res = sims[key].run(scene, out_dir=out, device=args.device)
+            except SimulationFailed as e:
+                failed += 1
+                print(f"{path}: {e}", file=sys.stderr)
+                continue
+            print(f"{path}: {res.n_frames} frames in {time.perf_counter() - t0:.1f} s -> {result_dir(out)}",
+                  file=sys.stderr)
+    finally:
+        for sim in sims.values():
+            sim.close()
+    return EXIT_INPUT if failed else EXIT_OK
+
+
+_COMMANDS.update(simulate=_cmd_simulate)
 
 
 def _cmd_render(args) -> int:
