@@ -239,8 +239,9 @@ def test_cli_sample_with_captions_and_describe(tmp_path, capsys):
 def test_conceptnet_source_in_the_pipeline(default, tmp_path):
     prog, scenes = default
     f = tmp_path / "cn.csv"
-    f.write_text("".join(f"/a/{i}\t/r/Synonym\t/c/en/{a}/n\t/c/en/{b}/n\t{{}}\n"
-                         for i, (a, b) in enumerate([("sphere", "globe"), ("cube", "die"), ("cylinder", "drum")])))
+    pairs = [("sphere", "globe"), ("cube", "die"), ("cylinder", "drum")]
+    f.write_text("".join(f"/a/{i}\t/r/Synonym\t/c/en/{a}/n\t/c/en/{b}/n\t{{}}\n" for i, (a, b) in enumerate(pairs)))
+    partner = {a: b for a, b in pairs} | {b: a for a, b in pairs}  # synonym edges go both ways
     cap = Captioner(prog.ir, config=CaptionConfig(n=8, synonym_rate=1.0, filter=False, conceptnet=str(f)))
     sources = set()
     for s in scenes[:10]:
@@ -248,7 +249,7 @@ def test_conceptnet_source_in_the_pipeline(default, tmp_path):
             for sub in c["provenance"][1].get("substitutions", []):
                 sources.add(sub["source"])
                 if sub["source"] == "conceptnet":
-                    assert sub["synset"] is None and sub["lemma"] in ("globe", "die", "drum")
+                    assert sub["synset"] is None and sub["lemma"] == partner[sub["original_lemma"]]
     assert sources == {"wordnet", "conceptnet"}
 
 
