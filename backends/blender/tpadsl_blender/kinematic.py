@@ -23,34 +23,12 @@ NAME, VERSION = "tpadsl-blender-kinematic", "0.1.0"
 
 
 def _unit_shape(shape_id: str) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices in the unit cube [-0.5, 0.5]^3 (largest extent 1) and faces of a shape id."""
-    try:
-        from tpadsl.assets.shapes import generate
-    except ImportError:
-        generate = None
-    if generate is not None:
-        m = generate(shape_id)
-        return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int32)
-    import trimesh
+    """Vertices in the unit cube [-0.5, 0.5]^3 (largest extent 1) and faces of a shape id,
+    from the shared shape library (the one the simulators use)."""
+    from tpadsl.assets.shapes import generate
 
-    c = trimesh.creation
-    rot = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
-    makers = {
-        "cube": lambda: c.box(extents=(1, 1, 1)),
-        "sphere": lambda: c.icosphere(subdivisions=4, radius=0.5),
-        "cylinder": lambda: c.cylinder(radius=0.5, height=1, sections=64).apply_transform(rot),
-        "gen:torus": lambda: c.torus(major_radius=0.35, minor_radius=0.15).apply_transform(rot),
-        "gen:capsule": lambda: c.capsule(height=0.5, radius=0.25).apply_transform(rot),
-        "gen:cone": lambda: c.cone(radius=0.5, height=1.0, sections=64).apply_transform(rot),
-        "gen:icosphere": lambda: c.icosphere(subdivisions=1, radius=0.5),
-        "gen:box_rounded": lambda: c.box(extents=(1, 1, 1)),
-    }
-    if shape_id not in makers:
-        raise RenderError(f"unknown shape {shape_id!r}; known: {', '.join(makers)}")
-    m = makers[shape_id]()
-    lo, hi = m.bounds
-    v = (m.vertices - (lo + hi) / 2) / float(np.max(hi - lo))
-    return np.asarray(v, np.float64), np.asarray(m.faces, np.int32)
+    m = generate(shape_id)
+    return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int32)
 
 
 def object_surface(obj: Mapping[str, Any], scene: Mapping[str, Any] | None = None
