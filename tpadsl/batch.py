@@ -94,7 +94,7 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=()) ->
     """Re-sample the scene a file records (same IR, seed and index) and write or compare it."""
     scene_path = Path(scene_path)
     scene = read_scene(scene_path)
-    prog = _replay_program(scene, scene_path, ir_path, include)
+    prog = replay_program(scene, scene_path, ir_path, include)
     sampler = Sampler(prog, source=scene["ir"]["source"])
     again = dumps(sampler.sample(seed=scene["seed"], index=scene["index"]))
     if check:
@@ -110,7 +110,9 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=()) ->
     return 0
 
 
-def _replay_program(scene, scene_path: Path, ir_path, include):
+def replay_program(scene, scene_path: Path, ir_path=None, include=()):
+    """The Program a scene file was sampled from: ``ir_path``, else the source the scene records,
+    else the ir.json beside it; the IR hash must match the scene's."""
     from .cli import load_program
     want = scene["ir"]["hash"]
     tried = []

@@ -69,12 +69,10 @@ class _DynamicCompiler:
         block = self._block(None, items, roles={}, lets={}, top=True, in_relation=None)
         relations = block.pop("relations")
         self._let_cycles()
-        base = {r["pool"]: 0 for r in block["roles"]}
         self._feasible(block["roles"], decl.name.span, f"dynamic model {self.key}")
         for rel in relations:
             self._feasible(block["roles"] + rel["roles"], rel["_span"], f"relation '{rel['name']}' of {self.key}")
             del rel["_span"]
-        del base
         return {"name": self.key, "span": str(decl.span), "block": block, "relations": relations,
                 "min_objects": len(block["roles"])}
 
@@ -415,7 +413,6 @@ class _DynamicCompiler:
             f = self.c.nodes[n].feature(ref["f"])
             if f is None:
                 return None
-            fir, _ = self.c._feature_ir(self.c.nodes[n], f) if False else (None, None)
             labels = list(f.labels) + [lab for cse in f.cases for lab in cse.labels]
             for lab in labels:
                 e = resolve(lab.expr, Scope(consts=self.c.const_scope(f.prefix), features=lambda p: None),

@@ -425,7 +425,7 @@ class Sampler:
     def _apply(self, c: _Constraint, vals, ctx, changed) -> str | None:
         """Move the non-criteria operands so that c holds; a reason string if it cannot."""
         kind = KINDS[c.kind]
-        fixed_vals = [v for v, op in zip(vals, c.ops) if op.fixed or op.const or op.role is None]
+        fixed_vals = [v for v, op in zip(vals, c.ops) if op.role is None]
         if kind.family == "dir":
             return self._apply_dir(c, vals, ctx, changed)
         if len(fixed_vals) > 1 and not holds(c.kind, fixed_vals, [True] * len(fixed_vals), c.params):

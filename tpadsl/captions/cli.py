@@ -49,12 +49,12 @@ def add_commands(sub) -> None:
 
 
 def cmd_describe(args) -> int:
-    from ..batch import _replay_program
+    from ..batch import replay_program
     from ..scene import read_scene
     from . import Captioner, caption_rng, captions_document
     path = Path(args.scene)
     scene = read_scene(path)
-    prog = _replay_program(scene, path, args.ir, args.include)
+    prog = replay_program(scene, path, args.ir, args.include)
     config = config_from_args(args, args.count)
     caps = Captioner(prog.ir, config=config).describe(scene, rng=caption_rng(scene))
     if args.json:
