@@ -3,14 +3,20 @@
 Importing this module imports warp; the solver imports it lazily. Every kernel runs on
 ``cpu`` and ``cuda:N`` unchanged; the caller picks the device with ``wp.launch(device=...)``.
 Units: positions [m], velocities [m/s], masses [kg], volumes [m^3], stresses [Pa], time [s].
-Grid arrays are node-centred, node (i, j, k) at ``origin + (i, j, k) * dx``.
+The grid is one node-centred ``array3d`` of ``vec4``, node (i, j, k) at
+``origin + (i, j, k) * dx``: P2G accumulates momentum in xyz and mass in w, the grid update
+turns xyz into velocity in place (w keeps the mass).
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import warp as wp
+
+# forward-only kernels (no adjoints: half the compile time); -O3 on CPU too (CUDA's default)
+wp.set_module_options({"enable_backward": False, "optimization_level": 3})
 
 # material kinds, mirrored from materials.MaterialKind
 M_FLUID = wp.constant(0)
@@ -55,6 +61,28 @@ class MaterialParams:
 
 
 # ---- helpers -----------------------------------------------------------------------------
+
+# One vector reduction per grid node instead of four scalar atomics: `red.global.add.v4.f32`
+# exists from sm_90 (H100) on. Older GPUs and the CPU (single-threaded: a plain add) use
+# Warp's component-wise atomic_add. TPADSL_MPM_VECTOR_RED=0 turns the vector form off.
+_VECTOR_RED = os.environ.get("TPADSL_MPM_VECTOR_RED", "1") != "0"
+_GRID_ADD_SNIPPET = ("""
+#if defined(__CUDA_ARCH__) && (__CUDA_ARCH__ >= 900) && TPADSL_VECTOR_RED
+    size_t g = __cvta_generic_to_global(wp::address(grid, i, j, k));
+    asm volatile("red.global.add.v4.f32 [%0], {%1, %2, %3, %4};"
+                 :: "l"(g), "f"(value[0]), "f"(value[1]), "f"(value[2]), "f"(value[3])
+                 : "memory");
+#else
+    wp::atomic_add(wp::address(grid, i, j, k), value);
+#endif
+""").replace("TPADSL_VECTOR_RED", "1" if _VECTOR_RED else "0")
+
+
+@wp.func_native(_GRID_ADD_SNIPPET)
+def mpm_grid_add(grid: wp.array3d(dtype=wp.vec4), i: int, j: int, k: int, value: wp.vec4):
+    """grid[i, j, k] += value, atomically (no return value: a reduction)."""
+    ...
+
 
 
 @wp.func
@@ -142,11 +170,9 @@ def mpm_kirchhoff(F: wp.mat33, Jp: float, C: wp.mat33, m: MaterialParams):
 
 
 @wp.kernel
-def mpm_grid_zero(grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3),
-                  lo: wp.vec3i):
+def mpm_grid_zero(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i):
     i, j, k = wp.tid()
-    grid_m[lo[0] + i, lo[1] + j, lo[2] + k] = 0.0
-    grid_mv[lo[0] + i, lo[1] + j, lo[2] + k] = wp.vec3(0.0)
+    grid[lo[0] + i, lo[1] + j, lo[2] + k] = wp.vec4(0.0)
 
 
 @wp.kernel
@@ -155,9 +181,8 @@ def mpm_p2g(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
             Jp: wp.array(dtype=float), mat: wp.array(dtype=int),
             mass: wp.array(dtype=float), vol: wp.array(dtype=float),
             materials: wp.array(dtype=MaterialParams),
-            origin: wp.vec3, dx: float, dt: float,
-            grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3)):
-    """Particle to grid: APIC momentum plus MLS stress impulse (Hu et al. 2018)."""
+            origin: wp.vec3, dx: float, dt: float, grid: wp.array3d(dtype=wp.vec4)):
+    """Particle to grid: APIC momentum plus MLS stress impulse (Hu et al. 2018); mass in w."""
     p = wp.tid()
     inv_dx = 1.0 / dx
     xg = (x[p] - origin) * inv_dx
@@ -176,15 +201,25 @@ def mpm_p2g(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
     else:
         tau = mpm_kirchhoff(F[p], Jp[p], Cp, m)
     affine = (-dt * vol[p] * 4.0 * inv_dx * inv_dx) * tau + mp * Cp
-    mv = mp * v[p]
+    # node momentum m v + A (x_i - x_p) with x_i - x_p = ((i, j, k) - fx) dx, built up by
+    # adding A's columns times dx along each axis (3 adds per node instead of a mat-vec)
+    qi = mp * v[p] - affine * (fx * dx)
+    ax = wp.vec3(affine[0, 0], affine[1, 0], affine[2, 0]) * dx
+    ay = wp.vec3(affine[0, 1], affine[1, 1], affine[2, 1]) * dx
+    az = wp.vec3(affine[0, 2], affine[1, 2], affine[2, 2]) * dx
     for i in range(3):
+        qj = qi
         for j in range(3):
+            wij = w[i, 0] * w[j, 1]
+            qk = qj
             for k in range(3):
-                dpos = (wp.vec3(float(i), float(j), float(k)) - fx) * dx
-                weight = w[i, 0] * w[j, 1] * w[k, 2]
-                wp.atomic_add(grid_mv, base[0] + i, base[1] + j, base[2] + k,
-                              weight * (mv + affine * dpos))
-                wp.atomic_add(grid_m, base[0] + i, base[1] + j, base[2] + k, weight * mp)
+                weight = wij * w[k, 2]
+                mom = weight * qk
+                mpm_grid_add(grid, base[0] + i, base[1] + j, base[2] + k,
+                             wp.vec4(mom[0], mom[1], mom[2], weight * mp))
+                qk = qk + az
+            qj = qj + ay
+        qi = qi + ax
 
 
 @wp.func
@@ -246,23 +281,24 @@ def mpm_apply_bc(v: wp.vec3, n: wp.vec3, bc: int, mu: float):
 
 
 @wp.kernel
-def mpm_grid_update(grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=wp.vec3),
-                    grid_v: wp.array3d(dtype=wp.vec3), lo: wp.vec3i,
+def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
                     origin: wp.vec3, dx: float, dt: float, accel: wp.vec3,
                     wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
                     wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
                     col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
                     col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
                     col_mu: wp.array(dtype=float), n_col: int):
-    """Momentum to velocity, external acceleration [m/s^2], walls and SDF colliders."""
+    """Momentum to velocity (in place, xyz), external acceleration [m/s^2], walls and SDF
+    colliders; empty nodes get zero velocity."""
     ii, jj, kk = wp.tid()
     i = lo[0] + ii
     j = lo[1] + jj
     k = lo[2] + kk
-    m = grid_m[i, j, k]
+    node = grid[i, j, k]
+    m = node[3]
     v = wp.vec3(0.0)
     if m > 0.0:
-        v = grid_mv[i, j, k] / m + dt * accel
+        v = wp.vec3(node[0], node[1], node[2]) / m + dt * accel
         xn = origin + wp.vec3(float(i), float(j), float(k)) * dx
         for a in range(3):
             if walls[2 * a] != 0 and xn[a] <= wall_lo[a]:
@@ -287,7 +323,7 @@ def mpm_grid_update(grid_m: wp.array3d(dtype=float), grid_mv: wp.array3d(dtype=w
                     v = mpm_apply_bc(v, g / lg, col_bc[c], col_mu[c])
                 else:
                     v = wp.vec3(0.0)
-    grid_v[i, j, k] = v
+    grid[i, j, k] = wp.vec4(v[0], v[1], v[2], m)
 
 
 # ---- grid to particles and plasticity ------------------------------------------------------
@@ -357,7 +393,7 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
             C: wp.array(dtype=wp.mat33), F: wp.array(dtype=wp.mat33),
             Jp: wp.array(dtype=float), mat: wp.array(dtype=int), body: wp.array(dtype=int),
             materials: wp.array(dtype=MaterialParams),
-            grid_v: wp.array3d(dtype=wp.vec3), origin: wp.vec3, dx: float, dt: float,
+            grid: wp.array3d(dtype=wp.vec4), origin: wp.vec3, dx: float, dt: float,
             safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int)):
     """Grid to particle: APIC velocity and affine matrix, advection, F update, plasticity.
     Particles of projected rigid bodies (body >= 0) are advected by mpm_rigid_apply."""
@@ -368,16 +404,28 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                     int(wp.floor(xg[2] - 0.5)))
     fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
     w = mpm_weights(fx)
+    # v = sum w v_i and C = 4/dx sum w v_i ((i, j, k) - fx)^T, with the first moments
+    # sum w v_i i (cx), ... summed axis by axis: C's column a is (c_a - fx_a v) 4 / dx
     nv = wp.vec3(0.0)
-    nC = wp.mat33(0.0)
+    cx = wp.vec3(0.0)
+    cy = wp.vec3(0.0)
+    cz = wp.vec3(0.0)
     for i in range(3):
         for j in range(3):
-            for k in range(3):
-                dpos = wp.vec3(float(i), float(j), float(k)) - fx
-                weight = w[i, 0] * w[j, 1] * w[k, 2]
-                gv = grid_v[base[0] + i, base[1] + j, base[2] + k]
-                nv += weight * gv
-                nC += (4.0 * inv_dx * weight) * wp.outer(gv, dpos)
+            n0 = grid[base[0] + i, base[1] + j, base[2]]
+            n1 = grid[base[0] + i, base[1] + j, base[2] + 1]
+            n2 = grid[base[0] + i, base[1] + j, base[2] + 2]
+            t1 = w[1, 2] * wp.vec3(n1[0], n1[1], n1[2])
+            t2 = w[2, 2] * wp.vec3(n2[0], n2[1], n2[2])
+            row = w[0, 2] * wp.vec3(n0[0], n0[1], n0[2]) + t1 + t2
+            wij = w[i, 0] * w[j, 1]
+            nv += wij * row
+            cx += (float(i) * wij) * row
+            cy += (float(j) * wij) * row
+            cz += wij * (t1 + 2.0 * t2)
+    s4 = 4.0 * inv_dx
+    nC = wp.matrix_from_cols(s4 * (cx - fx[0] * nv), s4 * (cy - fx[1] * nv),
+                             s4 * (cz - fx[2] * nv))
     v[p] = nv
     C[p] = nC
     m = materials[mat[p]]
@@ -479,14 +527,27 @@ def mpm_rigid_rotate(rb_L: wp.array(dtype=wp.vec3), rb_I: wp.array(dtype=wp.mat3
 
 
 @wp.kernel
-def mpm_cell_keys(x: wp.array(dtype=wp.vec3), origin: wp.vec3, dx: float, ny: int, nz: int,
+def mpm_cell_keys(x: wp.array(dtype=wp.vec3), origin: wp.vec3, dx: float, nby: int, nbz: int,
                   keys: wp.array(dtype=int), values: wp.array(dtype=int)):
+    """Sort key: 4x4x4-cell block, then the particle's octant within its cell, then the
+    cell within the block. Neighbours in memory stay neighbours in space (cache reuse), yet
+    the 32 threads of a GPU warp hold particles of 32 different cells with the same
+    sub-cell offset, so the 27 scatter instructions of P2G never hit one node twice."""
     p = wp.tid()
     xg = (x[p] - origin) / dx
     i = int(xg[0])
     j = int(xg[1])
     k = int(xg[2])
-    keys[p] = (i * ny + j) * nz + k
+    octant = 0
+    if xg[0] - float(i) >= 0.5:
+        octant += 4
+    if xg[1] - float(j) >= 0.5:
+        octant += 2
+    if xg[2] - float(k) >= 0.5:
+        octant += 1
+    block = ((i >> 2) * nby + (j >> 2)) * nbz + (k >> 2)
+    local = ((i & 3) * 4 + (j & 3)) * 4 + (k & 3)
+    keys[p] = (block * 8 + octant) * 64 + local
     values[p] = p
 
 

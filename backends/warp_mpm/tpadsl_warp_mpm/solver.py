@@ -118,9 +118,11 @@ class MpmSolver:
         self._frame = 0
         self.time = 0.0
         d = device
-        self.grid_m = wp.zeros(self.shape, dtype=float, device=d)
-        self.grid_mv = wp.zeros(self.shape, dtype=wp.vec3, device=d)
-        self.grid_v = wp.zeros(self.shape, dtype=wp.vec3, device=d)
+        self.grid = wp.zeros(self.shape, dtype=wp.vec4, device=d)    # (momentum | velocity, mass)
+        nblocks = int(np.prod([-(-n // 4) for n in self.shape]))
+        if nblocks * 512 >= 2 ** 31:
+            raise SimulationFailed("grid too large", backend="warp-mpm",
+                                   detail=f"{self.shape} nodes: sort keys overflow 32 bits")
         params = []
         for m in self.materials:
             mp = K.MaterialParams()
@@ -228,21 +230,20 @@ class MpmSolver:
         lo3 = wp.vec3i(*[int(a) for a in lo])
         dims = tuple(int(a) for a in dims)
         o = wp.vec3(*self.origin)
-        wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid_m, self.grid_mv, lo3], device=d)
+        wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid, lo3], device=d)
         wp.launch(K.mpm_p2g, dim=self.n, device=d, inputs=[
             self.x, self.v, self.C, self.F, self.Jp, self.mat, self.mass, self.vol,
-            self.mat_params, o, self.dx, dt, self.grid_m, self.grid_mv])
+            self.mat_params, o, self.dx, dt, self.grid])
         w = self.walls
         wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
-            self.grid_m, self.grid_mv, self.grid_v, lo3, o, self.dx, dt, wp.vec3(*self.accel),
+            self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel),
             wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
             self.col_kind, self.col_center, self.col_half, self.col_bc,
             self.col_mu, len(self.colliders)])
         slo, shi = wp.vec3(*self.safe_lo), wp.vec3(*self.safe_hi)
         wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
             self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
-            self.grid_v, o,
-            self.dx, dt, slo, shi, self.escaped])
+            self.grid, o, self.dx, dt, slo, shi, self.escaped])
         if self.n_bodies:
             for a in (self.rb_m, self.rb_mx, self.rb_mv, self.rb_L, self.rb_I):
                 a.zero_()
@@ -311,12 +312,13 @@ class MpmSolver:
         return nsub, dt
 
     def sort(self) -> None:
-        """Reorder particles by grid cell (memory locality of the scatter/gather)."""
+        """Reorder particles by grid block, sub-cell octant and cell (``mpm_cell_keys``):
+        memory locality for the gather, no two lanes of a GPU warp on one node in the scatter."""
         wp, K, d = self.wp, self.K, self.device
         n = self.n
         wp.launch(K.mpm_cell_keys, dim=n, device=d, inputs=[
-            self.x, wp.vec3(*self.origin), self.dx, self.shape[1], self.shape[2], self._keys,
-            self._vals])
+            self.x, wp.vec3(*self.origin), self.dx, -(-self.shape[1] // 4),
+            -(-self.shape[2] // 4), self._keys, self._vals])
         from warp.utils import radix_sort_pairs
 
         radix_sort_pairs(self._keys, self._vals, n)
