@@ -71,7 +71,8 @@ def profile(material, n, device, reps, order, frames):
         "grid_update": lambda: wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
             s.grid, lo3, o, s.dx, dt, wp.vec3(*s.accel),
             wp.vec3(*w.lo), wp.vec3(*w.hi), s.walls_arr, s.wall_bc, s.wall_mu,
-            s.col_kind, s.col_center, s.col_half, s.col_bc, s.col_mu, len(s.colliders)]),
+            s.col_kind, s.col_center, s.col_half, s.col_bc, s.col_mu, s.col_h, s.col_dims,
+            s.col_off, s.sdf_values, len(s.colliders)]),
         "g2p": lambda: wp.launch(K.mpm_g2p, dim=s.n, device=d, inputs=[
             s.x, s.v, s.C, s.F, s.Jp, s.mat, s.body, s.mat_params, s.grid, o, s.dx, 0.0,
             slo, shi, s.escaped]),           # dt = 0: particles stay put between repetitions

@@ -26,11 +26,11 @@ def _elastic(**kw):
                                    "poisson_ratio": 0.3, "density": 1000.0, **kw})
 
 
-def test_free_fall_matches_symplectic_euler():
+def test_free_fall_matches_symplectic_euler(mpm_device):
     """A stress-free block falls as z0 - g t (t + h) / 2 (symplectic Euler, step h)."""
     dx = 0.02
     s = make_solver(materials=[_elastic()], dx=dx, lo=(0, 0, 0), hi=(0.4, 1.2, 0.4),
-                    walls=(False,) * 6)
+                    walls=(False,) * 6, device=mpm_device)
     s.set_particles([block((0.1, 0.8, 0.1), (0.2, 0.9, 0.2), dx / 2)])
     x0 = s.positions()
     t = 0.0
@@ -44,13 +44,13 @@ def test_free_fall_matches_symplectic_euler():
     assert s.velocities()[:, 1] == pytest.approx(-G * t, rel=1e-4)
 
 
-def test_mass_exact_and_momentum_conserved_without_gravity_and_walls():
+def test_mass_exact_and_momentum_conserved_without_gravity_and_walls(mpm_device):
     """Two blocks (elastic, fluid) collide; no gravity, no walls: mass exact, momentum to
     round-off."""
     dx = 0.02
     mats = [_elastic(), material_from_features({"material": "fluid", "density": 800.0})]
     s = make_solver(materials=mats, dx=dx, lo=(0, 0, 0), hi=(0.8, 0.8, 0.8),
-                    walls=(False,) * 6, accel=(0.0, 0.0, 0.0))
+                    walls=(False,) * 6, accel=(0.0, 0.0, 0.0), device=mpm_device)
     s.set_particles([
         block((0.1, 0.3, 0.3), (0.26, 0.46, 0.46), dx / 2, material=0, owner=0,
               velocity=(1.5, 0.2, 0.0)),
@@ -230,3 +230,42 @@ def test_same_kernels_on_cuda(tmp_path):
     res = load_backend("warp-mpm", resolution=24).run(_scene("snow"), out_dir=tmp_path,
                                                       device="cuda:0")
     assert res.provenance.device == "cuda:0" and res.n_frames == 12
+
+
+def _cup_obj(path: Path) -> Path:
+    """A watertight cup (solid of revolution): outer radius 0.5, height 0.6, walls and base
+    0.15 thick, open at the top."""
+    trimesh = pytest.importorskip("trimesh")
+    profile = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.6], [0.35, 0.6], [0.35, 0.15],
+                        [0.0, 0.15]])
+    mesh = trimesh.creation.revolve(profile, sections=48)
+    mesh.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))
+    assert mesh.is_watertight and mesh.volume > 0
+    mesh.export(path)
+    return path
+
+
+def test_mesh_collider_is_a_sampled_sdf(tmp_path, monkeypatch):
+    """A static collider with a mesh shape is its SDF grid, not its bounding box: fluid poured
+    over a cup ends up inside the cup (a box collider would keep it on top)."""
+    pytest.importorskip("tpadsl.assets")
+    cup = _cup_obj(tmp_path / "cup.obj")
+    monkeypatch.setenv("TPADSL_MESH_PATH", str(tmp_path))
+    scene = _scene("fluid", boundary="box", frames=25)
+    scene["objects"][0]["binds"].update(position=[0.0, 0.55, 0.0], size=[0.14, 0.14, 0.14])
+    scene["objects"][0]["velocity"] = [0.0, 0.0, 0.0]
+    scene["objects"][1]["binds"].update(position=[0.0, 0.15, 0.0], size=[0.5, 0.3, 0.5])
+    scene["tree"]["children"][2]["attributes"]["Shape"]["shape"]["value"] = f"file:{cup}"
+    sim = load_backend("warp-mpm", resolution=40, geometry="assets")
+    res = sim.run(scene, out_dir=tmp_path / "out", device="cpu")
+    col = res.parameters["colliders"][0]
+    assert col["shape"] == "grid" and col["id"] == "post"
+    assert col["grid_spacing"] <= 0.5 / 40 + 1e-9
+    post = res.frame(0)["post"].vertices          # the cup's own mesh, written as is
+    assert post[:, 1].min() == pytest.approx(0.0, abs=1e-3)
+    assert post[:, 1].max() == pytest.approx(0.3, abs=1e-3)
+    x = res.frame(-1)["blob"].positions
+    r = np.hypot(x[:, 0], x[:, 2])
+    # the cup is 0.5 m wide: inner radius 0.175, base top at 0.075, rim at 0.3
+    assert np.mean(r < 0.18) > 0.95
+    assert np.mean((x[:, 1] > 0.06) & (x[:, 1] < 0.3)) > 0.95

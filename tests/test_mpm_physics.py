@@ -30,12 +30,13 @@ def _advance_to(s, t_now, t_end, frame=0.005):
     return t_now
 
 
-def test_dam_break_front_matches_martin_moyce():
+def test_dam_break_front_matches_martin_moyce(mpm_device):
     a, dx = 0.1, 0.1 / 16
     # c = sqrt(K / rho) = 20 m/s: Mach < 0.15 for the surge speed sqrt(2 g 2a) ~ 2 m/s
     water = material_from_features({"material": "fluid", "youngs_modulus": 4e5,
                                     "density": 1000.0})
-    s = make_solver(materials=[water], dx=dx, lo=(0, 0, 0), hi=(0.6, 0.25, 2 * dx))
+    s = make_solver(materials=[water], dx=dx, lo=(0, 0, 0), hi=(0.6, 0.25, 2 * dx),
+                    device=mpm_device)
     s.set_particles([block((0, 0, 0), (a, 2 * a, 2 * dx), dx / 2)])
     t = 0.0
     for T, Z_ref in ((1.60, 1.88), (2.28, 2.69), (2.95, 3.73)):
@@ -45,10 +46,11 @@ def test_dam_break_front_matches_martin_moyce():
         assert Z == pytest.approx(Z_ref, rel=0.10), f"T={T}: Z={Z:.3f}, Martin & Moyce {Z_ref}"
 
 
-def test_hydrostatic_column_pressure():
+def test_hydrostatic_column_pressure(mpm_device):
     H, dx, rho = 0.2, 0.0125, 1000.0
     water = material_from_features({"material": "fluid", "youngs_modulus": 2e5, "density": rho})
-    s = make_solver(materials=[water], dx=dx, lo=(0, 0, 0), hi=(0.1, 0.3, 0.1))
+    s = make_solver(materials=[water], dx=dx, lo=(0, 0, 0), hi=(0.1, 0.3, 0.1),
+                    device=mpm_device)
     s.set_particles([block((0, 0, 0), (0.1, H, 0.1), dx / 2)])
     acc, n = None, 0
     for f in range(60):          # 0.6 s; average the acoustic oscillation over its second half
@@ -69,7 +71,7 @@ def test_hydrostatic_column_pressure():
         assert p[sel].mean() == pytest.approx(rho * G * (top - z), rel=0.10), f"z={z:.3f}"
 
 
-def _collapse(dx_per_r0=8, phi=30.0):
+def _collapse(dx_per_r0=8, phi=30.0, device="cpu"):
     """Quarter of an axisymmetric column (symmetry planes x = 0, z = 0) of radius r0 and
     height r0 (a = 1) of Drucker-Prager sand on a floor with Coulomb friction 0.3."""
     r0 = 0.1
@@ -79,7 +81,7 @@ def _collapse(dx_per_r0=8, phi=30.0):
                                    "friction_angle": phi})
     s = make_solver(materials=[sand], dx=dx, lo=(0, 0, 0), hi=(0.32, 0.15, 0.32),
                     walls=(True, False, True, False, True, False), condition="slip",
-                    friction=(0.0, 0.0, 0.3, 0.0, 0.0, 0.0))
+                    friction=(0.0, 0.0, 0.3, 0.0, 0.0, 0.0), device=device)
     q = lattice((0, 0, 0), (r0, r0, r0), dx / 2)
     q = q[np.hypot(q[:, 0], q[:, 2]) <= r0]
     s.set_particles([ParticleBlock(positions=q, velocity=np.zeros(3),
@@ -93,9 +95,14 @@ def _collapse(dx_per_r0=8, phi=30.0):
     return r0, r, x[:, 1], phi
 
 
-@pytest.fixture(scope="module")
-def collapse():
-    return _collapse()
+@pytest.fixture(scope="module",
+                params=["cpu", pytest.param("cuda:0", marks=pytest.mark.cuda)])
+def collapse(request):
+    from conftest import _cuda_count
+
+    if request.param.startswith("cuda") and _cuda_count() == 0:
+        pytest.skip("no CUDA device")
+    return _collapse(device=request.param)
 
 
 def test_granular_collapse_runout_matches_lube(collapse):

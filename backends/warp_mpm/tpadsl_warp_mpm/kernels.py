@@ -39,6 +39,7 @@ SDF_CYLINDER = wp.constant(2)
 SDF_CAPSULE = wp.constant(3)
 SDF_CONE = wp.constant(4)
 SDF_TORUS = wp.constant(5)
+SDF_GRID = wp.constant(6)       # sampled signed distance grid (meshes, from tpadsl.assets)
 
 
 @wp.struct
@@ -263,6 +264,41 @@ def mpm_sdf(kind: int, q: wp.vec3, half: wp.vec3):
 
 
 @wp.func
+def mpm_grid_sdf(q: wp.vec3, h: float, dims: wp.vec3i, off: int, values: wp.array(dtype=float)):
+    """Trilinear signed distance [m] from a node grid of spacing ``h`` stored flat from
+    ``values[off]`` (x slowest); q is relative to the grid's first node. Outside the grid
+    the distance to its box is added (positive, conservative)."""
+    g = q / h
+    gc = wp.vec3(wp.clamp(g[0], 0.0, float(dims[0] - 1)), wp.clamp(g[1], 0.0, float(dims[1] - 1)),
+                 wp.clamp(g[2], 0.0, float(dims[2] - 1)))
+    i0 = wp.min(int(wp.floor(gc[0])), dims[0] - 2)
+    j0 = wp.min(int(wp.floor(gc[1])), dims[1] - 2)
+    k0 = wp.min(int(wp.floor(gc[2])), dims[2] - 2)
+    t = gc - wp.vec3(float(i0), float(j0), float(k0))
+    d = float(0.0)
+    for a in range(2):
+        wa = wp.where(a == 0, 1.0 - t[0], t[0])
+        for b in range(2):
+            wb = wa * wp.where(b == 0, 1.0 - t[1], t[1])
+            row = off + ((i0 + a) * dims[1] + (j0 + b)) * dims[2] + k0
+            d += wb * ((1.0 - t[2]) * values[row] + t[2] * values[row + 1])
+    return d + wp.length((g - gc) * h)
+
+
+@wp.func
+def mpm_collider_sdf(kind: int, q: wp.vec3, half: wp.vec3, h: float, dims: wp.vec3i, off: int,
+                     values: wp.array(dtype=float)):
+    """Signed distance of a collider: analytic (q in its frame) or sampled (q from its grid's
+    first node)."""
+    d = float(0.0)
+    if kind == SDF_GRID:
+        d = mpm_grid_sdf(q, h, dims, off, values)
+    else:
+        d = mpm_sdf(kind, q, half)
+    return d
+
+
+@wp.func
 def mpm_apply_bc(v: wp.vec3, n: wp.vec3, bc: int, mu: float):
     """Boundary condition at a wall of outward-into-domain normal n: sticky (v = 0), slip
     (no normal velocity) or separate (no velocity into the wall), Coulomb friction mu."""
@@ -287,7 +323,9 @@ def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
                     wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
                     col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
                     col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
-                    col_mu: wp.array(dtype=float), n_col: int):
+                    col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
+                    col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
+                    sdf_values: wp.array(dtype=float), n_col: int):
     """Momentum to velocity (in place, xyz), external acceleration [m/s^2], walls and SDF
     colliders; empty nodes get zero velocity."""
     ii, jj, kk = wp.tid()
@@ -311,13 +349,21 @@ def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
                 v = mpm_apply_bc(v, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
         for c in range(n_col):
             q = xn - col_center[c]
-            d = mpm_sdf(col_kind[c], q, col_half[c])
+            kind = col_kind[c]
+            hf = col_half[c]
+            gh = col_h[c]
+            gd = col_dims[c]
+            go = col_off[c]
+            d = mpm_collider_sdf(kind, q, hf, gh, gd, go, sdf_values)
             if d <= 0.0:
                 e = 0.25 * dx
+                ex = wp.vec3(e, 0.0, 0.0)
+                ey = wp.vec3(0.0, e, 0.0)
+                ez = wp.vec3(0.0, 0.0, e)
                 g = wp.vec3(
-                    mpm_sdf(col_kind[c], q + wp.vec3(e, 0.0, 0.0), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(e, 0.0, 0.0), col_half[c]),
-                    mpm_sdf(col_kind[c], q + wp.vec3(0.0, e, 0.0), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(0.0, e, 0.0), col_half[c]),
-                    mpm_sdf(col_kind[c], q + wp.vec3(0.0, 0.0, e), col_half[c]) - mpm_sdf(col_kind[c], q - wp.vec3(0.0, 0.0, e), col_half[c]))
+                    mpm_collider_sdf(kind, q + ex, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ex, hf, gh, gd, go, sdf_values),
+                    mpm_collider_sdf(kind, q + ey, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ey, hf, gh, gd, go, sdf_values),
+                    mpm_collider_sdf(kind, q + ez, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ez, hf, gh, gd, go, sdf_values))
                 lg = wp.length(g)
                 if lg > 1.0e-12:
                     v = mpm_apply_bc(v, g / lg, col_bc[c], col_mu[c])

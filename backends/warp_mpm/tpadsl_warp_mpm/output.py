@@ -32,9 +32,13 @@ class FrameWriter:
         self.surfaces = surfaces
         self.extractor = SurfaceExtractor(solver, h=solver.dx / 2)
         taken = {o.id for o in setup.objects}
+        meshes = {c.id: c.mesh for c in solver.colliders if c.mesh is not None}
         for o in setup.objects:
             if o.collider:
-                v, f = sdf_mesh(sdf_kind(o.shape), o.center, 0.5 * o.size, solver.dx / 4)
+                if o.id in meshes:
+                    v, f = meshes[o.id]
+                else:
+                    v, f = sdf_mesh(sdf_kind(o.shape), o.center, 0.5 * o.size, solver.dx / 4)
                 writer.add_mesh(o.id, faces=f, vertices=v, static=True)
         x0 = solver.positions()
         owner = solver.owner_np

@@ -3,7 +3,8 @@
 Reads the environment node (Boundary.boundary/condition/friction, ExternalForce.force_value,
 Temporal.total_frames/fps), every object's binds (position, size, material), its feature
 values in the scene tree (Shape.shape, Physics.*) and its initial velocity. Target objects
-become particles; static collision objects become analytic SDF colliders.
+become particles; static collision objects become SDF colliders (analytic for primitives,
+sampled grids from tpadsl.assets for meshes).
 """
 
 from __future__ import annotations
@@ -163,17 +164,27 @@ def grid_for(setup: SceneSetup, *, resolution: int, floor_margin: float):
     return dx, origin, tuple(int(s) for s in shape), walls
 
 
-def colliders_for(setup: SceneSetup) -> list[Collider]:
-    """Static collision objects as analytic SDF colliders (the scene's boundary condition;
-    the collider's own friction factor, else the boundary's)."""
+def colliders_for(setup: SceneSetup, grids: Mapping[str, tuple] | None = None) -> list[Collider]:
+    """Static collision objects as SDF colliders (the scene's boundary condition; the
+    collider's own friction factor, else the boundary's). ``grids`` maps an object id to
+    ``(sdf grid, surface mesh)`` for objects whose shape is a mesh; the others (and every
+    object without a grid) use the analytic SDF of their primitive."""
     from .particles import sdf_kind
 
+    grids = grids or {}
     out = []
     for o in setup.objects:
-        if o.collider:
+        if not o.collider:
+            continue
+        mu = setup.friction if o.friction is None else o.friction
+        if o.id in grids:
+            grid, mesh = grids[o.id]
+            out.append(Collider.from_grid(grid, condition=setup.condition, friction=mu,
+                                          mesh=mesh, id=o.id))
+        else:
             out.append(Collider(shape=sdf_kind(o.shape), center=tuple(o.center),
                                 half=tuple(0.5 * o.size), condition=setup.condition,
-                                friction=setup.friction if o.friction is None else o.friction))
+                                friction=mu, id=o.id))
     return out
 
 

@@ -6,6 +6,7 @@ import. See docs/mpm.md for the physics, the parameter mapping and the output la
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Any, ClassVar, Mapping
@@ -79,14 +80,21 @@ class SimulatorWarpMpm(Simulator):
     def build(self, scene: Mapping[str, Any], *, device: str):
         """(setup, solver, blocks info) for a scene, particles uploaded to ``device``."""
         from .materials import MaterialKind
-        from .particles import fill_shape, shape_sdf
+        from .particles import SHAPE_SDF, fill_shape
         from .scene import colliders_for, grid_for, read_scene
         from .solver import MpmSolver, ParticleBlock
 
         setup = read_scene(scene)
         dx, origin, shape, walls = grid_for(setup, resolution=self.resolution,
                                             floor_margin=self.floor_margin)
-        colliders = colliders_for(setup)
+        geometry = self._geometry()
+        raw = {str(o.get("id")): o for o in scene["objects"]}
+        grids = {}
+        if geometry == "assets":       # mesh-shaped colliders: sampled SDF grids
+            for o in setup.objects:
+                if o.collider and o.shape not in SHAPE_SDF:
+                    grids[o.id] = _asset_sdf(raw[o.id], scene, dx)
+        colliders = colliders_for(setup, grids)
         dyn = [o for o in setup.objects if not o.collider]
         materials = [o.material for o in dyn]
         solver = MpmSolver(device=device, dx=dx, origin=origin, shape=shape, materials=materials,
@@ -95,8 +103,6 @@ class SimulatorWarpMpm(Simulator):
                            sort_every=self.sort_every, use_graph=self.use_graph)
         h = dx / self.ppc
         blocks, body = [], 0
-        geometry = self._geometry()
-        raw = {str(o.get("id")): o for o in scene["objects"]}
         self.rest_surfaces = {}
         for k, o in enumerate(dyn):
             if geometry == "assets":
@@ -106,7 +112,7 @@ class SimulatorWarpMpm(Simulator):
                 x, vol = fill_shape(o.shape, o.center, o.size, h, device="cpu")
             keep = np.ones(len(x), bool)
             for c in colliders:       # particles never start inside a static collider
-                keep &= shape_sdf(c.shape, x - np.asarray(c.center), np.asarray(c.half)) > 0
+                keep &= c.distance(x) > 0
             keep &= (x > np.asarray(walls.lo)).all(1) & (x < np.asarray(walls.hi)).all(1)
             if not keep.any():
                 raise SimulationFailed("object has no particles", backend=self.name,
@@ -149,8 +155,7 @@ class SimulatorWarpMpm(Simulator):
             "boundary": setup.boundary, "condition": setup.condition,
             "friction": setup.friction, "walls": {"lo": list(solver.walls.lo),
                                                   "hi": list(solver.walls.hi)},
-            "colliders": [{"shape": c.shape, "center": list(c.center), "half": list(c.half),
-                           "friction": c.friction} for c in solver.colliders],
+            "colliders": [_collider_json(c) for c in solver.colliders],
             "materials": {o.id: o.material.to_json() for o in dyn},
             "n_frames": n_frames, "fps": fps,
         }
@@ -187,6 +192,30 @@ def _asset_particles(obj, scene, h: float, density: float):
         x = np.asarray(surf.vertices, np.float64).mean(0, keepdims=True)
         vol = np.array([h ** 3])
     return x, vol, (np.asarray(surf.vertices, np.float32), np.asarray(surf.faces, np.int32))
+
+
+def _asset_sdf(obj, scene, dx: float):
+    """(SDF grid, surface (V, F)) of a mesh-shaped collider from tpadsl.assets, the grid's
+    spacing at most dx / 2 (at most 160 nodes along the longest side)."""
+    from tpadsl.assets import AssetError, prepare_object
+
+    try:
+        surf = prepare_object(obj, scene=scene, kind="surface").artefact
+        ext = float(np.ptp(np.asarray(surf.vertices), axis=0).max()) * 1.2
+        res = int(min(160, max(16, math.ceil(ext / (0.5 * dx)) + 1)))
+        grid = prepare_object(obj, scene=scene, kind="sdf", resolution=res).artefact
+    except AssetError as exc:
+        raise BackendError(f"warp-mpm: collider {obj.get('id')!r}: {exc}") from exc
+    return grid, (np.asarray(surf.vertices, np.float32), np.asarray(surf.faces, np.int32))
+
+
+def _collider_json(c) -> dict:
+    out = {"id": c.id, "shape": c.shape, "center": list(c.center), "half": list(c.half),
+           "condition": c.condition, "friction": c.friction}
+    if c.shape == "grid":
+        out.update(grid_shape=list(np.asarray(c.grid.values).shape),
+                   grid_spacing=float(c.grid.spacing))
+    return out
 
 
 def _energy_limit(solver, setup) -> float:

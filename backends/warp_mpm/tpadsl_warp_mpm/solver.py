@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from .materials import MaterialKind, MaterialSpec
 
 BC_CODES = {"sticky": 0, "slip": 1, "separate": 2}
 SDF_CODES = {"box": 0, "ellipsoid": 1, "sphere": 1, "cylinder": 2, "capsule": 3, "cone": 4,
-             "torus": 5}
+             "torus": 5, "grid": 6}
 
 
 def init_warp(cache_dir=None):
@@ -37,13 +37,60 @@ def init_warp(cache_dir=None):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Collider:
-    """A static analytic SDF collider: ``shape`` in SDF_CODES, centre and half extents [m]."""
+    """A static SDF collider: an analytic ``shape`` in SDF_CODES with centre and half extents
+    [m], or ``shape="grid"`` with ``grid`` a sampled SDF (``values[i, j, k]`` [m], negative
+    inside, at ``origin + spacing * (i, j, k)``; e.g. ``tpadsl.assets.SdfGrid``), whose
+    ``center`` is the grid's origin and ``half`` its half extents. ``mesh`` (vertices, faces)
+    is the surface written to results (else marching cubes of the SDF)."""
 
     shape: str
     center: tuple[float, float, float]
     half: tuple[float, float, float]
     condition: str = "slip"
     friction: float = 0.0
+    grid: Any = None
+    mesh: Any = None
+    id: str = ""
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance [m] of world ``points`` (N, 3), on the CPU."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        if self.shape == "grid":
+            return _grid_distance(self.grid, points)
+        from .particles import shape_sdf
+
+        return shape_sdf(self.shape, points - np.asarray(self.center), np.asarray(self.half))
+
+    @classmethod
+    def from_grid(cls, grid, *, condition: str = "slip", friction: float = 0.0, mesh=None,
+                  id: str = ""):
+        values = np.asarray(grid.values)
+        if values.ndim != 3 or min(values.shape) < 2:
+            raise ValueError(f"an SDF grid needs at least 2 nodes per axis, got {values.shape}")
+        origin = np.asarray(grid.origin, np.float64)
+        half = 0.5 * float(grid.spacing) * (np.asarray(values.shape) - 1)
+        return cls(shape="grid", center=tuple(origin), half=tuple(half), condition=condition,
+                   friction=friction, grid=grid, mesh=mesh, id=id)
+
+
+def _grid_distance(grid, points: np.ndarray) -> np.ndarray:
+    """Trilinear SDF lookup, the same formula as kernels.mpm_grid_sdf."""
+    if hasattr(grid, "sample"):
+        return np.asarray(grid.sample(points))
+    values = np.asarray(grid.values, np.float64)
+    n = np.asarray(values.shape)
+    g = (points - np.asarray(grid.origin)) / float(grid.spacing)
+    gc = np.clip(g, 0, n - 1)
+    i0 = np.minimum(np.floor(gc).astype(np.int64), n - 2)
+    t = gc - i0
+    out = np.zeros(len(points))
+    for a in (0, 1):
+        for b in (0, 1):
+            for c in (0, 1):
+                w = (np.where(a, t[:, 0], 1 - t[:, 0]) * np.where(b, t[:, 1], 1 - t[:, 1])
+                     * np.where(c, t[:, 2], 1 - t[:, 2]))
+                out += w * values[i0[:, 0] + a, i0[:, 1] + b, i0[:, 2] + c]
+    return out + np.linalg.norm((g - gc) * float(grid.spacing), axis=1)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -141,6 +188,25 @@ class MpmSolver:
         self.col_half = wp.array([c.half for c in cols] or [(1, 1, 1)], dtype=wp.vec3, device=d)
         self.col_bc = wp.array([BC_CODES[c.condition] for c in cols] or [0], dtype=int, device=d)
         self.col_mu = wp.array([c.friction for c in cols] or [0.0], dtype=float, device=d)
+        flat, offs, dims, hs = [], [], [], []
+        at = 0
+        for c in cols:
+            if c.shape == "grid":
+                vals = np.ascontiguousarray(c.grid.values, np.float32)
+                flat.append(vals.ravel())
+                offs.append(at)
+                dims.append(tuple(int(n) for n in vals.shape))
+                hs.append(float(c.grid.spacing))
+                at += vals.size
+            else:
+                offs.append(0)
+                dims.append((2, 2, 2))
+                hs.append(1.0)
+        self.col_off = wp.array(offs or [0], dtype=int, device=d)
+        self.col_dims = wp.array(dims or [(2, 2, 2)], dtype=wp.vec3i, device=d)
+        self.col_h = wp.array(hs or [1.0], dtype=float, device=d)
+        self.sdf_values = wp.array(np.concatenate(flat) if flat else np.zeros(1, np.float32),
+                                   dtype=float, device=d)
         self.escaped = wp.zeros(1, dtype=int, device=d)
         self._vmax = wp.zeros(1, dtype=float, device=d)
         self.n = 0
@@ -239,7 +305,8 @@ class MpmSolver:
             self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel),
             wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
             self.col_kind, self.col_center, self.col_half, self.col_bc,
-            self.col_mu, len(self.colliders)])
+            self.col_mu, self.col_h, self.col_dims, self.col_off, self.sdf_values,
+            len(self.colliders)])
         slo, shi = wp.vec3(*self.safe_lo), wp.vec3(*self.safe_hi)
         wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
             self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
