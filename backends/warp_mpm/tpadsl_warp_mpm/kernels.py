@@ -110,15 +110,19 @@ def mpm_exp_vec(e: wp.vec3):
 
 
 @wp.func
-def mpm_corotated_tau(F: wp.mat33, mu: float, lam: float):
-    """Kirchhoff stress tau = P F^T of fixed-corotated elasticity [Pa m^3/m^3]."""
+def mpm_corotated_tau(F: wp.mat33, mu: float, lam: float, intact: float):
+    """Kirchhoff stress tau = P F^T of fixed-corotated elasticity [Pa]; ``intact`` in [0, 1]
+    (1 - damage) scales the deviatoric stress and the volumetric tension (1: undamaged)."""
     U = wp.mat33()
     s = wp.vec3()
     V = wp.mat33()
     wp.svd3(F, U, s, V)
     R = U * wp.transpose(V)
     J = s[0] * s[1] * s[2]
-    return 2.0 * mu * (F - R) * wp.transpose(F) + wp.identity(n=3, dtype=float) * (lam * J * (J - 1.0))
+    vol = lam * J * (J - 1.0)
+    if J > 1.0:
+        vol = vol * intact
+    return (intact * 2.0 * mu) * (F - R) * wp.transpose(F) + wp.identity(n=3, dtype=float) * vol
 
 
 @wp.func
@@ -144,26 +148,14 @@ def mpm_kirchhoff(F: wp.mat33, Jp: float, C: wp.mat33, m: MaterialParams):
         p = m.bulk / m.gamma * (wp.pow(J, -m.gamma) - 1.0)
         tau = J * (-p * I + m.visc * (C + wp.transpose(C)))
     elif m.kind == M_ELASTIC or m.kind == M_RIGID:
-        tau = mpm_corotated_tau(F, m.mu, m.lam)
+        tau = mpm_corotated_tau(F, m.mu, m.lam, 1.0)
     elif m.kind == M_SNOW:
         h = wp.exp(m.hardening * (1.0 - Jp))
-        tau = mpm_corotated_tau(F, m.mu * h, m.lam * h)
-    elif m.kind == M_SAND:
-        tau = mpm_hencky_tau(F, m.mu, m.lam)
-    elif m.kind == M_MUD:
+        tau = mpm_corotated_tau(F, m.mu * h, m.lam * h, 1.0)
+    elif m.kind == M_SAND or m.kind == M_MUD:
         tau = mpm_hencky_tau(F, m.mu, m.lam)
     elif m.kind == M_FRACTURE:
-        U = wp.mat33()
-        s = wp.vec3()
-        V = wp.mat33()
-        wp.svd3(F, U, s, V)
-        R = U * wp.transpose(V)
-        J = s[0] * s[1] * s[2]
-        intact = 1.0 - Jp
-        vol = m.lam * J * (J - 1.0)
-        if J > 1.0:
-            vol = vol * intact
-        tau = intact * 2.0 * m.mu * (F - R) * wp.transpose(F) + I * vol
+        tau = mpm_corotated_tau(F, m.mu, m.lam, 1.0 - Jp)     # Jp holds the damage
     return tau
 
 
