@@ -27,3 +27,93 @@ def block(lo, hi, h, *, material=0, owner=0, velocity=(0.0, 0.0, 0.0), body=-1):
     x, vol = fill_box(lo, hi, h)
     return ParticleBlock(positions=x, velocity=np.asarray(velocity, float), volume=vol,
                          material=material, owner=owner, body=body)
+
+
+def collapse_column(dx_per_r0=8, phi=30.0, device="cpu", floor_friction=0.3, seconds=0.5):
+    """Granular column collapse (Lube et al. 2004 set-up, aspect ratio a = 1): a quarter of an
+    axisymmetric column (symmetry planes x = 0, z = 0) of radius r0 = 0.1 m and height r0 of
+    Drucker-Prager sand (friction angle ``phi`` [deg]) released from rest on a floor with
+    Coulomb friction ``floor_friction``. Returns (r0, radial distance, height) of every
+    particle once the deposit is at rest (it is after ~0.35 s)."""
+    from tpadsl_warp_mpm.materials import material_from_features
+    from tpadsl_warp_mpm.particles import lattice
+    from tpadsl_warp_mpm.solver import ParticleBlock
+
+    r0 = 0.1
+    dx = r0 / dx_per_r0
+    sand = material_from_features({"material": "sand", "youngs_modulus": 3.5e5,
+                                   "poisson_ratio": 0.3, "density": 1600.0,
+                                   "friction_angle": phi})
+    s = make_solver(materials=[sand], dx=dx, lo=(0, 0, 0), hi=(0.32, 0.15, 0.32),
+                    walls=(True, False, True, False, True, False), condition="slip",
+                    friction=(0.0, 0.0, floor_friction, 0.0, 0.0, 0.0), device=device)
+    q = lattice((0, 0, 0), (r0, r0, r0), dx / 2)
+    q = q[np.hypot(q[:, 0], q[:, 2]) <= r0]
+    s.set_particles([ParticleBlock(positions=q, velocity=np.zeros(3),
+                                   volume=np.full(len(q), (dx / 2) ** 3), material=0, owner=0)])
+    for f in range(int(round(seconds / 0.02))):
+        s.advance(0.02)
+        st = s.check(frame=f)
+    if st["max_speed"] > 0.02:
+        raise AssertionError(f"deposit still moving at {st['max_speed']:.3g} m/s")
+    x = s.positions()
+    return r0, np.hypot(x[:, 0], x[:, 2]), x[:, 1]
+
+
+def deposit_profile(r, y, bins=24):
+    """(bin centres, deposit height) of the free surface: highest particle per radial bin
+    out to the deposit's edge (99.5th percentile radius, ignoring stray grains)."""
+    r_inf = np.percentile(r, 99.5)
+    edges = np.linspace(0, r_inf, bins + 1)
+    rc = 0.5 * (edges[:-1] + edges[1:])
+    h = np.array([y[(r >= a) & (r < b)].max() if ((r >= a) & (r < b)).any() else 0.0
+                  for a, b in zip(edges[:-1], edges[1:])])
+    return rc, h
+
+
+def flank_slope_deg(r, y):
+    """Slope [deg] of the deposit's flank: a line fitted to the profile between 20 % and 80 %
+    of the deposit's height."""
+    rc, h = deposit_profile(r, y)
+    sel = (h > 0.2 * h.max()) & (h < 0.8 * h.max())
+    return float(np.degrees(np.arctan(-np.polyfit(rc[sel], h[sel], 1)[0])))
+
+
+def sand_wedge(beta_deg, *, phi=30.0, cells=12, seconds=0.6, device="cpu"):
+    """A plane-strain wedge of Drucker-Prager sand (height H = 0.1 m over ``cells`` cells,
+    free flank at ``beta_deg`` to the horizontal, symmetry wall behind, floor friction
+    tan(phi)) left to settle. Returns (initial, final) (flank slope [deg], toe x [m])."""
+    from tpadsl_warp_mpm.materials import material_from_features
+    from tpadsl_warp_mpm.particles import lattice
+    from tpadsl_warp_mpm.solver import ParticleBlock
+
+    H = 0.1
+    dx = H / cells
+    tb = np.tan(np.radians(beta_deg))
+    length = H / tb + 0.05
+    sand = material_from_features({"material": "sand", "youngs_modulus": 3.5e5,
+                                   "poisson_ratio": 0.3, "density": 1600.0,
+                                   "friction_angle": phi})
+    s = make_solver(materials=[sand], dx=dx, lo=(0, 0, 0), hi=(length + 0.15, H + 0.05, 2 * dx),
+                    walls=(True, False, True, False, True, True), condition="slip",
+                    friction=(0.0, 0.0, float(np.tan(np.radians(phi))), 0.0, 0.0, 0.0),
+                    device=device)
+    q = lattice((0, 0, 0), (length, H, 2 * dx), dx / 2)
+    q = q[q[:, 1] <= np.minimum(H, (length - q[:, 0]) * tb)]
+    s.set_particles([ParticleBlock(positions=q, velocity=np.zeros(3),
+                                   volume=np.full(len(q), (dx / 2) ** 3), material=0, owner=0)])
+
+    def measure(x):
+        edges = np.linspace(0, x[:, 0].max(), 40)
+        xc = 0.5 * (edges[:-1] + edges[1:])
+        h = np.array([x[(x[:, 0] >= a) & (x[:, 0] < b), 1].max()
+                      if ((x[:, 0] >= a) & (x[:, 0] < b)).any() else 0.0
+                      for a, b in zip(edges[:-1], edges[1:])])
+        sel = (h > 0.2 * H) & (h < 0.8 * H)
+        return float(np.degrees(np.arctan(-np.polyfit(xc[sel], h[sel], 1)[0]))), float(x[:, 0].max())
+
+    before = measure(s.positions())
+    for f in range(int(round(seconds / 0.02))):
+        s.advance(0.02)
+        s.check(frame=f)
+    return before, measure(s.positions())

@@ -13,11 +13,9 @@ import pytest
 pytest.importorskip("warp")
 pytest.importorskip("tpadsl_warp_mpm")
 
-from mpm_setups import block, make_solver  # noqa: E402
+from mpm_setups import block, collapse_column, flank_slope_deg, make_solver, sand_wedge  # noqa: E402
 
 from tpadsl_warp_mpm.materials import material_from_features  # noqa: E402
-from tpadsl_warp_mpm.particles import lattice  # noqa: E402
-from tpadsl_warp_mpm.solver import ParticleBlock  # noqa: E402
 
 G = 9.81
 
@@ -71,30 +69,6 @@ def test_hydrostatic_column_pressure(mpm_device):
         assert p[sel].mean() == pytest.approx(rho * G * (top - z), rel=0.10), f"z={z:.3f}"
 
 
-def _collapse(dx_per_r0=8, phi=30.0, device="cpu"):
-    """Quarter of an axisymmetric column (symmetry planes x = 0, z = 0) of radius r0 and
-    height r0 (a = 1) of Drucker-Prager sand on a floor with Coulomb friction 0.3."""
-    r0 = 0.1
-    dx = r0 / dx_per_r0
-    sand = material_from_features({"material": "sand", "youngs_modulus": 3.5e5,
-                                   "poisson_ratio": 0.3, "density": 1600.0,
-                                   "friction_angle": phi})
-    s = make_solver(materials=[sand], dx=dx, lo=(0, 0, 0), hi=(0.32, 0.15, 0.32),
-                    walls=(True, False, True, False, True, False), condition="slip",
-                    friction=(0.0, 0.0, 0.3, 0.0, 0.0, 0.0), device=device)
-    q = lattice((0, 0, 0), (r0, r0, r0), dx / 2)
-    q = q[np.hypot(q[:, 0], q[:, 2]) <= r0]
-    s.set_particles([ParticleBlock(positions=q, velocity=np.zeros(3),
-                                   volume=np.full(len(q), (dx / 2) ** 3), material=0, owner=0)])
-    for f in range(25):          # 0.5 s: at rest after ~0.35 s
-        s.advance(0.02)
-        st = s.check(frame=f)
-    assert st["max_speed"] < 0.02
-    x = s.positions()
-    r = np.hypot(x[:, 0], x[:, 2])
-    return r0, r, x[:, 1], phi
-
-
 @pytest.fixture(scope="module",
                 params=["cpu", pytest.param("cuda:0", marks=pytest.mark.cuda)])
 def collapse(request):
@@ -102,35 +76,36 @@ def collapse(request):
 
     if request.param.startswith("cuda") and _cuda_count() == 0:
         pytest.skip("no CUDA device")
-    return _collapse(device=request.param)
+    return collapse_column(device=request.param)
 
 
 def test_granular_collapse_runout_matches_lube(collapse):
-    r0, r, y, phi = collapse
+    r0, r, y = collapse
     r_inf = np.percentile(r, 99.5)            # the deposit's edge, ignoring stray grains
     runout = (r_inf - r0) / r0
     assert runout == pytest.approx(1.24 * 1.0, rel=0.20)
-
-
-def _flank_slope_deg(r, y):
-    r_inf = np.percentile(r, 99.5)
-    edges = np.linspace(0, r_inf, 25)
-    rc = 0.5 * (edges[:-1] + edges[1:])
-    h = np.array([y[(r >= a) & (r < b)].max() if ((r >= a) & (r < b)).any() else 0.0
-                  for a, b in zip(edges[:-1], edges[1:])])
-    sel = (h > 0.2 * h.max()) & (h < 0.8 * h.max())
-    return float(np.degrees(np.arctan(-np.polyfit(rc[sel], h[sel], 1)[0])))
 
 
 @pytest.mark.xfail(reason="measured flank slope 22 deg for a 30 deg Drucker-Prager sand at "
                           "8 cells per radius (see docs/mpm.md); the issue asks for 5 deg",
                    strict=False)
 def test_granular_collapse_slope_near_friction_angle(collapse):
-    r0, r, y, phi = collapse
-    assert _flank_slope_deg(r, y) == pytest.approx(phi, abs=5.0)
+    r0, r, y = collapse
+    phi = 30.0
+    assert flank_slope_deg(r, y) == pytest.approx(phi, abs=5.0)
 
 
 def test_granular_collapse_slope_is_a_pile(collapse):
     """The deposit is a pile (slope well above zero and below the friction angle + 5 deg)."""
-    r0, r, y, phi = collapse
-    assert 12.0 < _flank_slope_deg(r, y) < phi + 5.0
+    r0, r, y = collapse
+    phi = 30.0
+    assert 12.0 < flank_slope_deg(r, y) < phi + 5.0
+
+
+def test_sand_wedge_below_friction_angle_stands_steep_one_slumps():
+    """The Drucker-Prager yield surface itself: a 25 deg flank (phi = 30) settles elastically
+    (its toe moves less than a cell) and stays; a 60 deg flank slumps far, below 40 deg."""
+    (s0, toe0), (s1, toe1) = sand_wedge(25.0, cells=12)
+    assert s1 == pytest.approx(s0, abs=3.0) and toe1 - toe0 < 0.1 / 12
+    (s0, toe0), (s1, toe1) = sand_wedge(60.0)
+    assert s1 < 40.0 and toe1 - toe0 > 0.03

@@ -388,17 +388,19 @@ def mpm_project(Fn: wp.mat33, Jp_old: float, C: wp.mat33, dt: float, m: Material
             jp = wp.clamp(Jp_old * (s[0] * s[1] * s[2]) / (sc[0] * sc[1] * sc[2]), 0.6, 20.0)
             Fr = U * wp.diag(sc) * wp.transpose(V)
         elif m.kind == M_SAND:
-            # Klar et al. 2016 with their volume correction: Jp holds the log-volume a
-            # dilated particle must regain before it carries stress again
-            e = mpm_log_sigma(s)
-            tr = e[0] + e[1] + e[2] + Jp_old
-            eh = e - wp.vec3(tr / 3.0)
-            neh = wp.length(eh) + 1.0e-20
+            # Klar et al. 2016 with the volume correction of Tampubolon et al. 2017: Jp holds
+            # the log-volume v_c a dilated particle must regain before it carries stress
+            # again; the return mapping acts on the corrected Hencky strain e + v_c / 3, and
+            # v_c <- v_c + log det F_trial - log det F_new
+            e = mpm_log_sigma(s) + wp.vec3(Jp_old / 3.0)
+            tr = e[0] + e[1] + e[2]
             if tr >= 0.0:
                 Fr = U * wp.transpose(V)       # expansion: stress-free, cohesionless
                 jp = tr
             else:
                 jp = 0.0
+                eh = e - wp.vec3(tr / 3.0)
+                neh = wp.length(eh) + 1.0e-20
                 dg = neh + (3.0 * m.lam + 2.0 * m.mu) / (2.0 * m.mu) * tr * m.alpha
                 e = e - (wp.max(dg, 0.0) / neh) * eh
                 Fr = U * wp.diag(mpm_exp_vec(e)) * wp.transpose(V)
