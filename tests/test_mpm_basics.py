@@ -269,3 +269,24 @@ def test_mesh_collider_is_a_sampled_sdf(tmp_path, monkeypatch):
     # the cup is 0.5 m wide: inner radius 0.175, base top at 0.075, rim at 0.3
     assert np.mean(r < 0.18) > 0.95
     assert np.mean((x[:, 1] > 0.06) & (x[:, 1] < 0.3)) > 0.95
+
+
+def test_grid_collider_matches_the_analytic_sdf():
+    """A sampled SDF grid of a box (values[i, j, k] at origin + h (i, j, k), x slowest) gives
+    the same distances as the analytic box collider, inside and outside the grid."""
+    from types import SimpleNamespace
+
+    from tpadsl_warp_mpm.solver import Collider
+
+    box = Collider(shape="box", center=(0.1, 0.2, -0.1), half=(0.2, 0.1, 0.15))
+    h = 0.01
+    axes = [np.arange(-0.15, 0.35 + h / 2, h), np.arange(0.05, 0.35 + h / 2, h),
+            np.arange(-0.3, 0.1 + h / 2, h)]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), -1)
+    values = box.distance(nodes.reshape(-1, 3)).reshape(nodes.shape[:3])
+    grid = Collider.from_grid(SimpleNamespace(values=values, origin=nodes[0, 0, 0], spacing=h))
+    pts = np.random.default_rng(3).uniform((-0.1, 0.08, -0.27), (0.3, 0.32, 0.07), (500, 3))
+    err = np.abs(grid.distance(pts) - box.distance(pts))
+    assert np.median(err) < 1e-6 and err.max() < 0.3 * h     # exact on faces, creases smoothed
+    far = np.array([[1.0, 0.2, -0.1], [0.1, -0.5, -0.1]])
+    assert (grid.distance(far) >= box.distance(far) - 1e-6).all()       # conservative outside

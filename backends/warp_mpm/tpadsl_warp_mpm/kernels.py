@@ -627,6 +627,15 @@ def mpm_splat_volume(x: wp.array(dtype=wp.vec3), vol: wp.array(dtype=float),
 
 
 @wp.kernel
+def mpm_collider_distance(points: wp.array(dtype=wp.vec3), kind: int, center: wp.vec3,
+                          half: wp.vec3, h: float, dims: wp.vec3i, off: int,
+                          values: wp.array(dtype=float), out: wp.array(dtype=float)):
+    """Signed distance [m] of world points to one collider (as the grid update sees it)."""
+    p = wp.tid()
+    out[p] = mpm_collider_sdf(kind, points[p] - center, half, h, dims, off, values)
+
+
+@wp.kernel
 def mpm_sdf_points(points: wp.array(dtype=wp.vec3), kind: int, half: wp.vec3,
                    out: wp.array(dtype=float)):
     """Signed distance [m] of points (shape frame) to an analytic shape."""

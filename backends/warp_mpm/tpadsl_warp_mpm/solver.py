@@ -52,14 +52,24 @@ class Collider:
     mesh: Any = None
     id: str = ""
 
-    def distance(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance [m] of world ``points`` (N, 3), on the CPU."""
-        points = np.asarray(points, np.float64).reshape(-1, 3)
-        if self.shape == "grid":
-            return _grid_distance(self.grid, points)
-        from .particles import shape_sdf
+    def distance(self, points: np.ndarray, *, device: str = "cpu") -> np.ndarray:
+        """Signed distance [m] of world ``points`` (N, 3): the grid update's own function."""
+        wp = init_warp()
+        from . import kernels as K
 
-        return shape_sdf(self.shape, points - np.asarray(self.center), np.asarray(self.half))
+        points = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 3), np.float32)
+        out = wp.zeros(len(points), dtype=float, device=device)
+        if self.shape == "grid":
+            values = np.ascontiguousarray(self.grid.values, np.float32)
+            dims, h = values.shape, float(self.grid.spacing)
+        else:
+            values, dims, h = np.zeros(1, np.float32), (2, 2, 2), 1.0
+        if len(points):
+            wp.launch(K.mpm_collider_distance, dim=len(points), device=device, inputs=[
+                wp.array(points, dtype=wp.vec3, device=device), SDF_CODES[self.shape],
+                wp.vec3(*self.center), wp.vec3(*self.half), h, wp.vec3i(*dims), 0,
+                wp.array(values.ravel(), dtype=float, device=device), out])
+        return out.numpy().astype(np.float64)
 
     @classmethod
     def from_grid(cls, grid, *, condition: str = "slip", friction: float = 0.0, mesh=None,
@@ -71,26 +81,6 @@ class Collider:
         half = 0.5 * float(grid.spacing) * (np.asarray(values.shape) - 1)
         return cls(shape="grid", center=tuple(origin), half=tuple(half), condition=condition,
                    friction=friction, grid=grid, mesh=mesh, id=id)
-
-
-def _grid_distance(grid, points: np.ndarray) -> np.ndarray:
-    """Trilinear SDF lookup, the same formula as kernels.mpm_grid_sdf."""
-    if hasattr(grid, "sample"):
-        return np.asarray(grid.sample(points))
-    values = np.asarray(grid.values, np.float64)
-    n = np.asarray(values.shape)
-    g = (points - np.asarray(grid.origin)) / float(grid.spacing)
-    gc = np.clip(g, 0, n - 1)
-    i0 = np.minimum(np.floor(gc).astype(np.int64), n - 2)
-    t = gc - i0
-    out = np.zeros(len(points))
-    for a in (0, 1):
-        for b in (0, 1):
-            for c in (0, 1):
-                w = (np.where(a, t[:, 0], 1 - t[:, 0]) * np.where(b, t[:, 1], 1 - t[:, 1])
-                     * np.where(c, t[:, 2], 1 - t[:, 2]))
-                out += w * values[i0[:, 0] + a, i0[:, 1] + b, i0[:, 2] + c]
-    return out + np.linalg.norm((g - gc) * float(grid.spacing), axis=1)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
