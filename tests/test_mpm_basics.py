@@ -40,7 +40,8 @@ def test_free_fall_matches_symplectic_euler(mpm_device):
     x = s.positions()
     expect = x0[:, 1] - 0.5 * G * t * (t + h)
     assert np.abs(x[:, 1] - expect).max() < 2e-5
-    assert np.abs(x[:, [0, 2]] - x0[:, [0, 2]]).max() < 1e-6
+    # sideways: round-off only (on CUDA the atomics add in varying order: ~1e-6 m)
+    assert np.abs(x[:, [0, 2]] - x0[:, [0, 2]]).max() < 5e-6
     assert s.velocities()[:, 1] == pytest.approx(-G * t, rel=1e-4)
 
 

@@ -86,20 +86,28 @@ def test_granular_collapse_runout_matches_lube(collapse):
     assert runout == pytest.approx(1.24 * 1.0, rel=0.20)
 
 
-@pytest.mark.xfail(reason="measured flank slope 22 deg for a 30 deg Drucker-Prager sand at "
-                          "8 cells per radius (see docs/mpm.md); the issue asks for 5 deg",
-                   strict=False)
-def test_granular_collapse_slope_near_friction_angle(collapse):
-    r0, r, y = collapse
-    phi = 30.0
-    assert flank_slope_deg(r, y) == pytest.approx(phi, abs=5.0)
-
-
 def test_granular_collapse_slope_is_a_pile(collapse):
-    """The deposit is a pile (slope well above zero and below the friction angle + 5 deg)."""
+    """At 8 cells per radius the deposit is a pile whose flank (22 deg) is shallower than the
+    friction angle: the flank steepens with resolution (24.2 / 24.6 / 25.9 / 26.9 deg at
+    16 / 24 / 32 / 48 cells, bench/mpm_collapse.py); the converged check is the CUDA test."""
     r0, r, y = collapse
     phi = 30.0
     assert 12.0 < flank_slope_deg(r, y) < phi + 5.0
+
+
+@pytest.mark.cuda
+def test_granular_collapse_resolved_matches_lube_runout_and_slope():
+    """32 cells per radius (206k particles; ~1.5 s on an H100, ~15 min on one CPU core):
+    runout within 20 % of Lube et al. (2004) and flank slope within 5 deg of phi."""
+    from conftest import _cuda_count
+
+    if _cuda_count() == 0:
+        pytest.skip("no CUDA device (the same check on CPU: python bench/mpm_collapse.py "
+                    "--cells 32)")
+    r0, r, y = collapse_column(32, device="cuda:0")
+    runout = (np.percentile(r, 99.5) - r0) / r0
+    assert runout == pytest.approx(1.24, rel=0.20)
+    assert flank_slope_deg(r, y) == pytest.approx(30.0, abs=5.0)
 
 
 def test_sand_wedge_below_friction_angle_stands_steep_one_slumps():

@@ -130,6 +130,7 @@ class SimulatorWarpMpm(Simulator):
             return self.geometry
         try:
             import tpadsl.assets  # noqa: F401
+            import trimesh  # noqa: F401   (the assets' mesh library, an optional install)
         except ImportError:
             return "analytic"
         return "assets"
