@@ -87,6 +87,13 @@ def mpm_grid_add(grid: wp.array3d(dtype=wp.vec4), i: int, j: int, k: int, value:
 
 
 @wp.func
+def mpm_stencil_base(xg: wp.vec3):
+    """First node of the 3x3x3 quadratic B-spline stencil of a point at grid coordinates xg."""
+    return wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
+                    int(wp.floor(xg[2] - 0.5)))
+
+
+@wp.func
 def mpm_weights(fx: wp.vec3):
     """Quadratic B-spline weights, rows = node offsets 0, 1, 2; columns = axes."""
     w0 = wp.vec3(0.5 * (1.5 - fx[0]) * (1.5 - fx[0]), 0.5 * (1.5 - fx[1]) * (1.5 - fx[1]),
@@ -179,8 +186,7 @@ def mpm_p2g(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
     p = wp.tid()
     inv_dx = 1.0 / dx
     xg = (x[p] - origin) * inv_dx
-    base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
-                    int(wp.floor(xg[2] - 0.5)))
+    base = mpm_stencil_base(xg)
     fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
     w = mpm_weights(fx)
     mp = mass[p]
@@ -440,8 +446,7 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
     p = wp.tid()
     inv_dx = 1.0 / dx
     xg = (x[p] - origin) * inv_dx
-    base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
-                    int(wp.floor(xg[2] - 0.5)))
+    base = mpm_stencil_base(xg)
     fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
     w = mpm_weights(fx)
     # v = sum w v_i and C = 4/dx sum w v_i ((i, j, k) - fx)^T, with the first moments
@@ -614,8 +619,7 @@ def mpm_splat_volume(x: wp.array(dtype=wp.vec3), vol: wp.array(dtype=float),
     p = wp.tid()
     if owner[p] == which:
         xg = (x[p] - origin) / h
-        base = wp.vec3i(int(wp.floor(xg[0] - 0.5)), int(wp.floor(xg[1] - 0.5)),
-                        int(wp.floor(xg[2] - 0.5)))
+        base = mpm_stencil_base(xg)
         fx = xg - wp.vec3(float(base[0]), float(base[1]), float(base[2]))
         w = mpm_weights(fx)
         s = vol[p] / (h * h * h)
