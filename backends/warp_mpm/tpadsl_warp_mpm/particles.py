@@ -1,8 +1,9 @@
 """Particles filling analytic shapes (box, ellipsoid, cylinder, capsule, cone, torus).
 
 Particles sit on a regular lattice of spacing ``h`` (``dx / ppc``) clipped by the shape's
-signed distance function, each carrying the volume ``h^3`` [m^3]. Used for scene objects until
-tpadsl.assets provides mesh-interior sampling, and for analytic test set-ups (blocks, columns).
+signed distance function, each carrying the volume ``h^3`` [m^3]. Used for scene objects with
+``geometry="analytic"`` (without tpadsl.assets, which fills the actual meshes) and for analytic
+test set-ups (blocks, columns).
 """
 
 from __future__ import annotations
