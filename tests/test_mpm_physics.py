@@ -97,7 +97,7 @@ def test_granular_collapse_slope_is_a_pile(collapse):
 
 @pytest.mark.cuda
 def test_granular_collapse_resolved_matches_lube_runout_and_slope():
-    """32 cells per radius (206k particles; ~1.5 s on an H100, ~15 min on one CPU core):
+    """32 cells per radius (206k particles; 1.5 s on an H100, ~20 min on one CPU core):
     runout within 20 % of Lube et al. (2004) and flank slope within 5 deg of phi."""
     from conftest import _cuda_count
 
