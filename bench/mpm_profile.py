@@ -55,32 +55,11 @@ def profile(material, n, device, reps, order, frames):
         reorder(s, np.random.default_rng(0).permutation(s.n))
     elif order == "lattice":
         reorder(s, np.argsort(s.pid.numpy()))
-    K, d = s.K, device
-    dt = s.stats.dt
-    o = wp.vec3(*s.origin)
-    lo3 = wp.vec3i(0, 0, 0)
-    dims = s.shape
-    w = s.walls
-    slo, shi = wp.vec3(*s.safe_lo), wp.vec3(*s.safe_hi)
-    launches = {
-        "grid_zero": lambda: wp.launch(K.mpm_grid_zero, dim=dims, device=d,
-                                       inputs=[s.grid, lo3]),
-        "p2g": lambda: wp.launch(K.mpm_p2g, dim=s.n, device=d, inputs=[
-            s.x, s.v, s.C, s.F, s.Jp, s.mat, s.mass, s.vol, s.mat_params, o, s.dx, dt,
-            s.grid]),
-        "grid_update": lambda: wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
-            s.grid, lo3, o, s.dx, dt, wp.vec3(*s.accel),
-            wp.vec3(*w.lo), wp.vec3(*w.hi), s.walls_arr, s.wall_bc, s.wall_mu,
-            s.col_kind, s.col_center, s.col_half, s.col_bc, s.col_mu, s.col_h, s.col_dims,
-            s.col_off, s.sdf_values, len(s.colliders)]),
-        "g2p": lambda: wp.launch(K.mpm_g2p, dim=s.n, device=d, inputs=[
-            s.x, s.v, s.C, s.F, s.Jp, s.mat, s.body, s.mat_params, s.grid, o, s.dx, 0.0,
-            slo, shi, s.escaped]),           # dt = 0: particles stay put between repetitions
-        "sort": s.sort,
-    }
+    # dt = 0: particles stay put between repetitions (the same work per launch)
+    launches = dict(s.substep_launches(0.0), sort=s.sort)
     rows = {}
     for name, fn in launches.items():
-        rows[name] = _time(wp, d, fn, reps)
+        rows[name] = _time(wp, device, fn, reps)
     sub = sum(v for k, v in rows.items() if k != "sort")
     print(f"{material} {s.n} particles, grid {'x'.join(map(str, s.shape))}, order {order}, "
           f"device {device}")

@@ -640,14 +640,6 @@ def mpm_collider_distance(points: wp.array(dtype=wp.vec3), kind: int, center: wp
 
 
 @wp.kernel
-def mpm_sdf_points(points: wp.array(dtype=wp.vec3), kind: int, half: wp.vec3,
-                   out: wp.array(dtype=float)):
-    """Signed distance [m] of points (shape frame) to an analytic shape."""
-    p = wp.tid()
-    out[p] = mpm_sdf(kind, points[p], half)
-
-
-@wp.kernel
 def mpm_gather(src: wp.array(dtype=Any), perm: wp.array(dtype=int), dst: wp.array(dtype=Any)):
     i = wp.tid()
     dst[i] = src[perm[i]]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .solver import SDF_CODES, init_warp
+from .solver import sdf_distance
 
 # scene shape symbol -> analytic SDF; generated meshes are approximated by their primitive
 SHAPE_SDF = {
@@ -28,15 +28,7 @@ def sdf_kind(shape: str) -> str:
 
 def shape_sdf(kind: str, points: np.ndarray, half: np.ndarray, *, device: str = "cpu") -> np.ndarray:
     """Signed distance [m] of ``points`` (shape frame, (N, 3)) to shape ``kind``."""
-    wp = init_warp()
-    from . import kernels as K
-
-    pts = wp.array(np.ascontiguousarray(points, np.float32), dtype=wp.vec3, device=device)
-    out = wp.zeros(len(points), dtype=float, device=device)
-    if len(points):
-        wp.launch(K.mpm_sdf_points, dim=len(points), device=device,
-                  inputs=[pts, SDF_CODES[kind], wp.vec3(*np.asarray(half, np.float64)), out])
-    return out.numpy()
+    return sdf_distance(kind, points, half=half, device=device)
 
 
 def lattice(lo, hi, h: float) -> np.ndarray:

@@ -35,6 +35,27 @@ def init_warp(cache_dir=None):
     return wp
 
 
+def sdf_distance(shape: str, points, *, center=(0.0, 0.0, 0.0), half=(1.0, 1.0, 1.0),
+                 values=None, dims=(2, 2, 2), spacing: float = 1.0,
+                 device: str = "cpu") -> np.ndarray:
+    """Signed distance [m] of ``points`` (N, 3) to an analytic ``shape`` in SDF_CODES of
+    half extents ``half`` centred at ``center``, or to a sampled grid (``shape="grid"``,
+    ``values`` flat, x slowest, first node at ``center``), through kernels.mpm_collider_sdf."""
+    wp = init_warp()
+    from . import kernels as K
+
+    pts = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 3), np.float32)
+    vals = np.zeros(1, np.float32) if values is None else np.asarray(values, np.float32)
+    out = wp.zeros(len(pts), dtype=float, device=device)
+    if len(pts):
+        wp.launch(K.mpm_collider_distance, dim=len(pts), device=device, inputs=[
+            wp.array(pts, dtype=wp.vec3, device=device), SDF_CODES[shape],
+            wp.vec3(*np.asarray(center, np.float64)), wp.vec3(*np.asarray(half, np.float64)),
+            float(spacing), wp.vec3i(*dims), 0, wp.array(vals, dtype=float, device=device),
+            out])
+    return out.numpy().astype(np.float64)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Collider:
     """A static SDF collider: an analytic ``shape`` in SDF_CODES with centre and half extents
@@ -52,24 +73,19 @@ class Collider:
     mesh: Any = None
     id: str = ""
 
+    def sdf_arrays(self) -> tuple[np.ndarray, tuple[int, int, int], float]:
+        """(flat float32 values, node counts, spacing [m]) of a grid collider as the kernels
+        read them (x slowest); a placeholder for analytic shapes."""
+        if self.shape != "grid":
+            return np.zeros(1, np.float32), (2, 2, 2), 1.0
+        values = np.ascontiguousarray(self.grid.values, np.float32)
+        return values.ravel(), tuple(int(n) for n in values.shape), float(self.grid.spacing)
+
     def distance(self, points: np.ndarray, *, device: str = "cpu") -> np.ndarray:
         """Signed distance [m] of world ``points`` (N, 3): the grid update's own function."""
-        wp = init_warp()
-        from . import kernels as K
-
-        points = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 3), np.float32)
-        out = wp.zeros(len(points), dtype=float, device=device)
-        if self.shape == "grid":
-            values = np.ascontiguousarray(self.grid.values, np.float32)
-            dims, h = values.shape, float(self.grid.spacing)
-        else:
-            values, dims, h = np.zeros(1, np.float32), (2, 2, 2), 1.0
-        if len(points):
-            wp.launch(K.mpm_collider_distance, dim=len(points), device=device, inputs=[
-                wp.array(points, dtype=wp.vec3, device=device), SDF_CODES[self.shape],
-                wp.vec3(*self.center), wp.vec3(*self.half), h, wp.vec3i(*dims), 0,
-                wp.array(values.ravel(), dtype=float, device=device), out])
-        return out.numpy().astype(np.float64)
+        values, dims, h = self.sdf_arrays()
+        return sdf_distance(self.shape, points, center=self.center, half=self.half,
+                            values=values, dims=dims, spacing=h, device=device)
 
     @classmethod
     def from_grid(cls, grid, *, condition: str = "slip", friction: float = 0.0, mesh=None,
@@ -180,18 +196,14 @@ class MpmSolver:
         self.col_mu = wp.array([c.friction for c in cols] or [0.0], dtype=float, device=d)
         flat, offs, dims, hs = [], [], [], []
         at = 0
-        for c in cols:
+        for c in cols:                  # every grid collider's values in one flat array
+            values, n, h = c.sdf_arrays()
+            offs.append(at if c.shape == "grid" else 0)
+            dims.append(n)
+            hs.append(h)
             if c.shape == "grid":
-                vals = np.ascontiguousarray(c.grid.values, np.float32)
-                flat.append(vals.ravel())
-                offs.append(at)
-                dims.append(tuple(int(n) for n in vals.shape))
-                hs.append(float(c.grid.spacing))
-                at += vals.size
-            else:
-                offs.append(0)
-                dims.append((2, 2, 2))
-                hs.append(1.0)
+                flat.append(values)
+                at += values.size
         self.col_off = wp.array(offs or [0], dtype=int, device=d)
         self.col_dims = wp.array(dims or [(2, 2, 2)], dtype=wp.vec3i, device=d)
         self.col_h = wp.array(hs or [1.0], dtype=float, device=d)
@@ -281,39 +293,53 @@ class MpmSolver:
                     c = max(c, m.wave_speed() * math.sqrt(harden))
         return c
 
-    def _substep(self, dt: float, lo, dims) -> None:
+    def substep_launches(self, dt: float, lo=(0, 0, 0), dims=None) -> dict:
+        """The launches of one substep of ``dt`` [s] over grid nodes ``lo`` .. ``lo + dims``
+        (default: the whole grid), in order, by name (bench/mpm_profile.py times them)."""
         wp, K, d = self.wp, self.K, self.device
         lo3 = wp.vec3i(*[int(a) for a in lo])
-        dims = tuple(int(a) for a in dims)
+        dims = tuple(int(a) for a in (self.shape if dims is None else dims))
         o = wp.vec3(*self.origin)
-        wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid, lo3], device=d)
-        wp.launch(K.mpm_p2g, dim=self.n, device=d, inputs=[
-            self.x, self.v, self.C, self.F, self.Jp, self.mat, self.mass, self.vol,
-            self.mat_params, o, self.dx, dt, self.grid])
         w = self.walls
-        wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
-            self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel),
-            wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
-            self.col_kind, self.col_center, self.col_half, self.col_bc,
-            self.col_mu, self.col_h, self.col_dims, self.col_off, self.sdf_values,
-            len(self.colliders)])
         slo, shi = wp.vec3(*self.safe_lo), wp.vec3(*self.safe_hi)
-        wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
-            self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
-            self.grid, o, self.dx, dt, slo, shi, self.escaped])
+        out = {
+            "grid_zero": lambda: wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid, lo3],
+                                           device=d),
+            "p2g": lambda: wp.launch(K.mpm_p2g, dim=self.n, device=d, inputs=[
+                self.x, self.v, self.C, self.F, self.Jp, self.mat, self.mass, self.vol,
+                self.mat_params, o, self.dx, dt, self.grid]),
+            "grid_update": lambda: wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
+                self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel),
+                wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
+                self.col_kind, self.col_center, self.col_half, self.col_bc,
+                self.col_mu, self.col_h, self.col_dims, self.col_off, self.sdf_values,
+                len(self.colliders)]),
+            "g2p": lambda: wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
+                self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
+                self.grid, o, self.dx, dt, slo, shi, self.escaped]),
+        }
         if self.n_bodies:
-            for a in (self.rb_m, self.rb_mx, self.rb_mv, self.rb_L, self.rb_I):
-                a.zero_()
-            wp.launch(K.mpm_rigid_sum, dim=self.n, device=d, inputs=[
-                self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_mv])
-            wp.launch(K.mpm_rigid_moments, dim=self.n, device=d, inputs=[
-                self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_L,
-                self.rb_I])
-            wp.launch(K.mpm_rigid_rotate, dim=self.n_bodies, device=d, inputs=[
-                self.rb_L, self.rb_I, self.rb_R, dt])
-            wp.launch(K.mpm_rigid_apply, dim=self.n, device=d, inputs=[
-                self.x, self.v, self.C, self.body, self.rb_m, self.rb_mx, self.rb_mv, self.rb_L,
-                self.rb_I, self.rb_R, dt, slo, shi, self.escaped])
+            out["rigid"] = lambda: self._rigid_projection(dt, slo, shi)
+        return out
+
+    def _rigid_projection(self, dt: float, slo, shi) -> None:
+        wp, K, d = self.wp, self.K, self.device
+        for a in (self.rb_m, self.rb_mx, self.rb_mv, self.rb_L, self.rb_I):
+            a.zero_()
+        wp.launch(K.mpm_rigid_sum, dim=self.n, device=d, inputs=[
+            self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_mv])
+        wp.launch(K.mpm_rigid_moments, dim=self.n, device=d, inputs=[
+            self.x, self.v, self.mass, self.body, self.rb_m, self.rb_mx, self.rb_L,
+            self.rb_I])
+        wp.launch(K.mpm_rigid_rotate, dim=self.n_bodies, device=d, inputs=[
+            self.rb_L, self.rb_I, self.rb_R, dt])
+        wp.launch(K.mpm_rigid_apply, dim=self.n, device=d, inputs=[
+            self.x, self.v, self.C, self.body, self.rb_m, self.rb_mx, self.rb_mv, self.rb_L,
+            self.rb_I, self.rb_R, dt, slo, shi, self.escaped])
+
+    def _substep(self, dt: float, lo, dims) -> None:
+        for launch in self.substep_launches(dt, lo, dims).values():
+            launch()
 
     def _active_region(self, x: np.ndarray, reach: float):
         """Grid nodes any particle can touch within ``reach`` [m] (CPU: skip empty grid)."""
