@@ -22,8 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tpadsl.captions import CaptionConfig, Captioner, caption_rng  # noqa: E402
-from tpadsl.compile import compile_file  # noqa: E402
-from tpadsl.sample import Sampler  # noqa: E402
+from tpadsl.compiler import compile_file  # noqa: E402
+from tpadsl.sampler import Sampler  # noqa: E402
 
 WORD = re.compile(r"[a-z0-9'-]+")
 

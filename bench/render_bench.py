@@ -21,8 +21,8 @@ import tempfile
 from pathlib import Path
 
 from tpadsl.backends import load_backend
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 from tpadsl_blender.kinematic import write_kinematic_result
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -16,9 +16,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from tpadsl.cli import default_grammar
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.workflow import default_grammar
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 from tpadsl.scene import dumps
 
 HERE = Path(__file__).resolve().parent

@@ -218,8 +218,8 @@ def _cli(*args):
 
 
 def test_cli_prepare_scenes_and_list(tmp_path):
-    from tpadsl.compile import compile_file
-    from tpadsl.sample import Sampler
+    from tpadsl.compiler import compile_file
+    from tpadsl.sampler import Sampler
     prog = compile_file(Path(__file__).resolve().parents[1] / "grammar" / "tpa_net.tpa")
     scenes = tmp_path / "scenes"
     scenes.mkdir()

@@ -23,7 +23,7 @@ GRAMMAR_SHAPES = ["cube", "sphere", "cylinder", "gen:torus", "gen:capsule", "gen
 
 def test_builtins_cover_the_default_grammar():
     from tpadsl.assets.cli import grammar_shapes
-    from tpadsl.compile import compile_file
+    from tpadsl.compiler import compile_file
     prog = compile_file(Path(__file__).resolve().parents[1] / "grammar" / "tpa_net.tpa")
     assert set(grammar_shapes(prog)) <= set(builtin_ids())
     assert builtin_ids() == GRAMMAR_SHAPES
@@ -75,8 +75,8 @@ def test_surface_agrees_with_scene_box(sid):
 
 
 def test_prepare_scene_reads_shapes_from_the_parse_tree():
-    from tpadsl.compile import compile_file
-    from tpadsl.sample import Sampler
+    from tpadsl.compiler import compile_file
+    from tpadsl.sampler import Sampler
     prog = compile_file(Path(__file__).resolve().parents[1] / "grammar" / "tpa_net.tpa")
     scene = Sampler(prog).sample(seed=3, index=1)
     specs = scene_objects(scene)

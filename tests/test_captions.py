@@ -12,8 +12,8 @@ import pytest
 from tpadsl.captions import CaptionConfig, CaptionError, Captioner, caption_rng
 from tpadsl.captions.model import Lexicon
 from tpadsl.captions.realise import Piece, Realiser, indefinite_article, inflect_word, render
-from tpadsl.compile import compile_file, compile_source
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file, compile_source
+from tpadsl.sampler import Sampler
 
 ROOT = Path(__file__).resolve().parents[1]
 TEMPLATES = CaptionConfig(n=8, synonyms=False, filter=False)

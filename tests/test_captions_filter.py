@@ -15,8 +15,8 @@ from tpadsl.captions.filter import FilterSimilarity
 from tpadsl.captions.realise import Piece, Template
 from tpadsl.captions.synonyms import Candidate, Substituter, SynonymsConceptNet, SynonymsWordNet
 from tpadsl.cli import main
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 
 ROOT = Path(__file__).resolve().parents[1]
 

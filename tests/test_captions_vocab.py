@@ -11,8 +11,8 @@ from tpadsl.captions import CaptionConfig, Captioner, caption_rng
 from tpadsl.captions.model import CaptionError
 from tpadsl.captions.vocab import build_vocabulary, default_metadata_dir, read_metadata, write_lexicon
 from tpadsl.cli import main
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 
 THINGS = [("10", "Spiral bevel gear ", ["gear", "makerbot", "3D"]),
           ("11", "Coin Sorter and Counting/Wrapping Tubes ", ["coins", "version"]),

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from tpadsl.batch import sample_many
+from tpadsl.workflow import sample_many
 from tpadsl.cli import main
-from tpadsl.compile import compile_file
+from tpadsl.compiler import compile_file
 from tpadsl.simresult import SimResult
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from tpadsl import cli
-from tpadsl.compile import compile_file, compile_source
+from tpadsl.compiler import compile_file, compile_source
 from tpadsl.errors import (TpaCycleError, TpaError, TpaErrorGroup, TpaNameError, TpaSyntaxError, TpaTypeError,
                            TpaUnsatisfiableError)
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from tpadsl.cli import main
-from tpadsl.compile import Program, compile_file, compile_source
+from tpadsl.compiler import Program, compile_file, compile_source
 from tpadsl.errors import SceneFormatError, TpaError
-from tpadsl.sample import Sampler
+from tpadsl.sampler import Sampler
 from tpadsl.scene import validate
 
 ROOT = Path(__file__).resolve().parents[1]

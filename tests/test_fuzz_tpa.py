@@ -14,7 +14,7 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tpadsl.compile import compile_source
+from tpadsl.compiler import compile_source
 from tpadsl.errors import TpaError, TpaErrorGroup
 
 ROOT = Path(__file__).resolve().parent.parent

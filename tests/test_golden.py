@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from tpadsl.compile import Program, compile_file, ir_hash
+from tpadsl.compiler import Program, compile_file, ir_hash
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -99,7 +99,7 @@ def test_tpa_net_compiles_and_hash_is_stable(monkeypatch):
 
 def test_tpa_net_hash_is_the_same_in_other_processes(monkeypatch):
     """Nothing in the IR depends on set or dict iteration order that changes between processes."""
-    code = f"from tpadsl.compile import compile_file; print(compile_file({TPA_NET!r}).hash)"
+    code = f"from tpadsl.compiler import compile_file; print(compile_file({TPA_NET!r}).hash)"
     hashes = set()
     for seed in ("1", "2"):
         env = {**os.environ, "PYTHONHASHSEED": seed}

@@ -12,8 +12,8 @@ pytest.importorskip("warp")
 pytest.importorskip("tpadsl_warp_mpm")
 
 from tpadsl.backends import load_backend  # noqa: E402
-from tpadsl.compile import compile_file  # noqa: E402
-from tpadsl.sample import Sampler  # noqa: E402
+from tpadsl.compiler import compile_file  # noqa: E402
+from tpadsl.sampler import Sampler  # noqa: E402
 
 GRAMMAR = Path(__file__).resolve().parents[1] / "grammar" / "tpa_net.tpa"
 MATERIALS = ("elastic", "rigid", "fluid", "snow", "mud", "sand", "granular")

@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scene_check import check_scene  # noqa: E402
 
-from tpadsl.batch import sample_many  # noqa: E402
-from tpadsl.compile import compile_file  # noqa: E402
-from tpadsl.sample import Sampler  # noqa: E402
+from tpadsl.workflow import sample_many  # noqa: E402
+from tpadsl.compiler import compile_file  # noqa: E402
+from tpadsl.sampler import Sampler  # noqa: E402
 from tpadsl.scene import dumps  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from tpadsl.backends import BackendError, load_backend
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 from tpadsl.simresult import Provenance, SimResult, SimResultWriter, hash_scene, result_dir
 
 pytest.importorskip("bpy", reason="the blender backend needs bpy (backends/blender)")

@@ -27,9 +27,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scene_check import check_scene, constraint_violation  # noqa: E402
 
-from tpadsl.compile import compile_file, compile_source  # noqa: E402
+from tpadsl.compiler import compile_file, compile_source  # noqa: E402
 from tpadsl.errors import SampleError  # noqa: E402
-from tpadsl.sample import Sampler  # noqa: E402
+from tpadsl.sampler import Sampler  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 GRAMMAR = "grammar/tpa_net.tpa"  # relative to REPO: the scenes record it as their source
@@ -396,7 +396,7 @@ def test_cli_sample_on_a_bad_file_exits_1_with_a_rendered_error(kind, tmp_path):
 
 # ---- the sampler's program -----------------------------------------------------------------------------
 def test_building_a_sampler_leaves_the_program_alone(tmp_path):
-    from tpadsl.batch import sample_many
+    from tpadsl.workflow import sample_many
     prog = compile_file(REPO / GRAMMAR)
     before = prog.to_json()
     Sampler(prog)

@@ -1,7 +1,7 @@
-"""The syntax tree of a .tpa file (what :func:`tpadsl.parse.parse` returns).
+"""The syntax tree of a .tpa file (what :func:`tpadsl.parser.parse` returns).
 
 Plain frozen data: children are tuples, every node has a ``span``. Semantic meaning is given
-by :mod:`tpadsl.compile`.
+by :mod:`tpadsl.compiler`.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Iterator, Mapping, Sequence
 
 from .errors import TpaError, did_you_mean
 
@@ -157,10 +157,49 @@ class RenderResult:
     passes: tuple[str, ...] = ("rgb",)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RenderJob:
+    """One scene to render: the scene dict, its simulation result, where the images go,
+    ``views`` cameras and ``resolution`` (width, height) px; ``name`` names it in messages."""
+
+    name: str
+    scene: Mapping[str, Any]
+    sim: SimResult
+    out_dir: Path
+    views: int
+    resolution: tuple[int, int]
+
+
 class Renderer(Backend):
-    """Renders a simulation result into images (passes such as ``"rgb"``, ``"depth"``)."""
+    """Renders a simulation result into images (passes such as ``"rgb"``, ``"depth"``).
+
+    ``passes`` lists every pass the renderer can write (what :meth:`render_many` renders when
+    not told otherwise).
+    """
 
     kind = BackendKind.RENDERER
+    passes: ClassVar[tuple[str, ...]] = ("rgb",)
+
+    def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
+        """A result to render when ``<scene_dir>/sim`` holds none (written there and returned
+        opened). This base renderer has none and raises :class:`BackendError`."""
+        raise BackendError(f"no simulation result in {Path(scene_dir) / 'sim'}; run `tpadsl simulate` "
+                           f"first (renderer {self.name!r} has no fallback)")
+
+    def render_many(self, jobs: Iterable[RenderJob], *, device: str,
+                    passes: Sequence[str] | None = None) -> Iterator[tuple[RenderJob, RenderResult | TpaError]]:
+        """Render each job in turn, yielding (job, its :class:`RenderResult` or the
+        :class:`~tpadsl.errors.TpaError` that failed it): one failing scene does not stop the
+        others. ``passes`` defaults to :attr:`passes`. A backend may override this to batch
+        scenes (one process for many)."""
+        for job in jobs:
+            try:
+                res = self.render(job.scene, job.sim, out_dir=job.out_dir, views=job.views, device=device,
+                                  passes=tuple(passes or self.passes), resolution=job.resolution)
+            except TpaError as exc:
+                yield job, exc
+                continue
+            yield job, res
 
     @abc.abstractmethod
     def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
@@ -319,6 +358,32 @@ def find_simulator(family: str, *, capabilities: Iterable[str] = (), **options: 
         have += f"; could not import: {', '.join(broken)}"
     raise BackendNotFoundError(f"no simulator of family {family!r}{need}; {have}",
                                hint=did_you_mean(family, families) or _INSTALL_HINT)
+
+
+def find_renderer(name: str | None = None, **options: Any) -> Renderer:
+    """Load renderer ``name``, or the first installed renderer (by name) when ``name`` is None."""
+    if name is not None:
+        r = load_backend(name, **options)
+        if not isinstance(r, Renderer):
+            raise BackendError(f"backend {name!r} is a {r.kind.value}, not a renderer")
+        return r
+    unavailable: list[BackendUnavailableError] = []
+    for info in available_backends():
+        try:
+            cls = load_backend_class(info.name)
+        except BackendError:
+            continue
+        if issubclass(cls, Renderer):
+            try:
+                r = load_backend(info.name, **options)
+            except BackendUnavailableError as exc:
+                unavailable.append(exc)
+                continue
+            assert isinstance(r, Renderer)
+            return r
+    if unavailable:
+        raise unavailable[0]
+    raise BackendNotFoundError("no renderer installed", hint=_INSTALL_HINT)
 
 
 # ---- the `tpadsl backends` command --------------------------------------------------------

@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 from .errors import TpaError
 
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
@@ -76,6 +76,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", default=None, help="output root (default: <scene dir>/render)")
     r.add_argument("--overwrite", action="store_true", help="replace existing renders")
     r.add_argument("--timeout", type=float, default=3600.0, help="seconds per scene before Blender is stopped")
+    r.add_argument("--backend", default=None, help="renderer backend name (default: the first installed renderer)")
 
     from .assets.cli import add_parser as add_assets_parser   # cheap: no trimesh/warp at import
     add_assets_parser(sub)
@@ -91,8 +92,10 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USAGE
+    from .workflow import log_to
     try:
-        return _COMMANDS[args.command](args)
+        with log_to():
+            return _COMMANDS[args.command](args)
     except TpaError as e:
         print(e.render(), file=sys.stderr)
         return EXIT_INPUT
@@ -107,26 +110,12 @@ def main(argv=None) -> int:
         return EXIT_INTERNAL
 
 
-def default_grammar() -> str:
-    from importlib import resources
-    return str(resources.files("tpadsl.grammar").joinpath("tpa_net.tpa"))
-
-
-def load_program(path: str, include=()):
-    """A Program from a .tpa file or an IR .json file."""
-    from .compile import Program, compile_file
-    p = Path(path)
-    if p.suffix == ".json":
-        from .jsonfile import read_json
-        return Program.from_ir(read_json(p, what="IR file"))
-    return compile_file(p, search_path=list(include))
-
-
 def _cmd_compile(args) -> int:
+    from .scene import write_atomic
+    from .workflow import load_program
     prog = load_program(args.file, args.include)
     text = prog.to_json()
     if args.output:
-        from .scene import write_atomic
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         write_atomic(Path(args.output), text)
         print(f"{args.output}: {prog.hash}", file=sys.stderr)
@@ -136,6 +125,7 @@ def _cmd_compile(args) -> int:
 
 
 def _cmd_check(args) -> int:
+    from .workflow import load_program
     prog = load_program(args.file, args.include)
     ir = prog.ir
     print(f"{args.file}: ok: {len(ir['symbols'])} symbols, {len(ir['nodes'])} nodes, "
@@ -150,15 +140,15 @@ def _cmd_backends(args) -> int:
 
 
 def _cmd_sample(args) -> int:
-    from . import batch
+    from . import workflow
     if args.count < 0 or args.workers < 1 or args.start < 0 or args.seed < 0:
         print("tpadsl sample: --count, --start and --seed must be >= 0 and --workers >= 1", file=sys.stderr)
         return EXIT_USAGE
     if args.replay:
-        return batch.replay(args.replay, ir_path=args.ir, output=args.output, check=args.check,
-                            include=args.include)
-    source = args.grammar or default_grammar()
-    prog = load_program(source, args.include)
+        return workflow.replay(args.replay, ir_path=args.ir, output=args.output, check=args.check,
+                               include=args.include)
+    source = args.grammar or workflow.default_grammar()
+    prog = workflow.load_program(source, args.include)
     captions = None
     if args.captions:
         if args.captions < 0 or not args.output:
@@ -167,9 +157,9 @@ def _cmd_sample(args) -> int:
         from .captions.cli import config_from_args
         captions = config_from_args(args, args.captions)
     t0 = time.perf_counter()
-    report = batch.sample_many(prog, source=source, seed=args.seed, start=args.start, count=args.count,
-                               output=args.output, workers=args.workers, max_attempts=args.max_attempts,
-                               progress=not args.quiet and args.output is not None, captions=captions)
+    report = workflow.sample_many(prog, source=source, seed=args.seed, start=args.start, count=args.count,
+                                  output=args.output, workers=args.workers, max_attempts=args.max_attempts,
+                                  progress=not args.quiet and args.output is not None, captions=captions)
     dt = time.perf_counter() - t0
     if args.output and not args.quiet:
         print(f"{report['written']} scenes written to {args.output} in {dt:.2f} s "
@@ -178,9 +168,6 @@ def _cmd_sample(args) -> int:
     for f in report["failed"][:20]:
         print(f["error"], file=sys.stderr)
     return EXIT_INPUT if report["failed"] else EXIT_OK
-
-
-_COMMANDS = {"compile": _cmd_compile, "check": _cmd_check, "sample": _cmd_sample, "backends": _cmd_backends}
 
 
 def _cmd_describe(args) -> int:
@@ -193,66 +180,37 @@ def _cmd_vocab(args) -> int:
     return cmd_vocab(args)
 
 
-_COMMANDS.update(describe=_cmd_describe, vocab=_cmd_vocab)
-
-
-def _cmd_simulate(args) -> int:
+def _backend_options(pairs) -> dict | None:
+    """``KEY=VALUE`` strings as options (a value is read as JSON when it parses); None if one is bad."""
     import json
-    import shutil
-
-    from .backends import SimulationFailed, find_simulator, load_backend
-    from .paths import cache_dir
-    from .scene import read_scene
-    from .simresult import result_dir
     options = {}
-    for kv in args.set:
+    for kv in pairs:
         key, eq, value = kv.partition("=")
         if not eq or not key:
             print(f"tpadsl simulate: --set needs KEY=VALUE, got {kv!r}", file=sys.stderr)
-            return EXIT_USAGE
+            return None
         try:
             options[key] = json.loads(value)
         except json.JSONDecodeError:
             options[key] = value
+    return options
+
+
+def _cmd_simulate(args) -> int:
+    from .workflow import simulate_scenes
+    options = _backend_options(args.set)
+    if options is None:
+        return EXIT_USAGE
     if args.duration is not None:
         options["duration"] = args.duration
-    failed = 0
-    sims: dict = {}
-    try:
-        for path in map(Path, args.scenes):
-            scene = read_scene(path)
-            family = scene["simulator"]
-            key = args.backend or family
-            if key not in sims:
-                sim = load_backend(args.backend, **options) if args.backend else find_simulator(family, **options)
-                sim.prepare(cache_dir=cache_dir("sim"), device=args.device)
-                sims[key] = sim
-            out = path.parent / path.stem
-            if result_dir(out).exists():
-                if not args.overwrite:
-                    print(f"{path}: result exists in {result_dir(out)} (use --overwrite)", file=sys.stderr)
-                    continue
-                shutil.rmtree(result_dir(out))
-            t0 = time.perf_counter()
-            try:
-                res = sims[key].run(scene, out_dir=out, device=args.device)
-            except SimulationFailed as e:
-                failed += 1
-                print(f"{path}: {e}", file=sys.stderr)
-                continue
-            print(f"{path}: {res.n_frames} frames in {time.perf_counter() - t0:.1f} s -> {result_dir(out)}",
-                  file=sys.stderr)
-    finally:
-        for sim in sims.values():
-            sim.close()
+    failed = simulate_scenes(args.scenes, backend=args.backend, options=options, device=args.device,
+                             overwrite=args.overwrite)
     return EXIT_INPUT if failed else EXIT_OK
 
 
-_COMMANDS.update(simulate=_cmd_simulate)
-
-
 def _cmd_render(args) -> int:
-    from .backends import load_backend
+    from .backends import find_renderer
+    from .workflow import render_scenes
     frames = None
     if args.frames:
         try:
@@ -265,13 +223,14 @@ def _cmd_render(args) -> int:
     options = {"engine": args.engine, "frames": frames, "overwrite": args.overwrite, "timeout_s": args.timeout}
     if args.samples is not None:
         options["samples"] = args.samples
-    renderer = load_backend("blender", **options)
+    renderer = find_renderer(args.backend, **options)
     size = None if args.resolution is None else (args.resolution, args.resolution)
-    return renderer.render_path(args.scene_dir, views=args.views, resolution=size, device=args.device,
-                                output=args.output)
-
-
-_COMMANDS.update(render=_cmd_render)
+    try:
+        failed = render_scenes(renderer, args.scene_dir, views=args.views, resolution=size, device=args.device,
+                               output=args.output)
+    finally:
+        renderer.close()
+    return EXIT_INPUT if failed else EXIT_OK
 
 
 def _cmd_assets(args) -> int:
@@ -279,7 +238,10 @@ def _cmd_assets(args) -> int:
     return cmd_assets(args)
 
 
-_COMMANDS.update(assets=_cmd_assets)
+_COMMANDS = {"compile": _cmd_compile, "check": _cmd_check, "sample": _cmd_sample, "backends": _cmd_backends,
+             "describe": _cmd_describe, "vocab": _cmd_vocab, "simulate": _cmd_simulate, "render": _cmd_render,
+             "assets": _cmd_assets}
+
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

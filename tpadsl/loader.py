@@ -14,7 +14,7 @@ from pathlib import Path
 
 from . import ast
 from .errors import ErrorSink, TpaCycleError, TpaImportError, TpaNameError, did_you_mean
-from .parse import parse
+from .parser import parse
 
 
 @dataclass(slots=True)

@@ -14,7 +14,7 @@ import tempfile
 from importlib import resources
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 from .errors import SceneFormatError
 
 SCENE_FORMAT = "tpadsl.scene"
@@ -182,3 +182,30 @@ def read_scene(path) -> dict:
         raise SceneFormatError(f"{p}: not a tpadsl scene file")
     validate(data, source=str(p))
     return data
+
+
+def _find_node(tree: dict, node_id) -> dict | None:
+    stack = [tree]
+    while node_id is not None and stack:
+        n = stack.pop()
+        if n.get("id") == node_id:
+            return n
+        stack.extend(n.get("children", ()))
+    return None
+
+
+def render_output(scene: dict) -> dict:
+    """Render settings the grammar gave the scene's Render node in an ``Output`` attribute
+    (features ``views``, ``resolution`` [px], ``samples``, ``engine``), those present only."""
+    render = _find_node(scene.get("tree") or {}, scene.get("render"))
+    features = ((render or {}).get("attributes") or {}).get("Output") or {}
+    out = {}
+    for key, kind in (("views", int), ("resolution", int), ("samples", int), ("engine", str)):
+        f = features.get(key)
+        if f is None or f.get("value") is None:
+            continue
+        try:
+            out[key] = kind(f["value"])
+        except (TypeError, ValueError):
+            raise SceneFormatError(f"Render.Output.{key}: expected {kind.__name__}, got {f['value']!r}") from None
+    return out

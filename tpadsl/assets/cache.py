@@ -29,7 +29,7 @@ def tool_versions() -> dict[str, str]:
     """Versions of everything that shapes an artefact's content (part of every key)."""
     from importlib import metadata
 
-    from .. import __version__
+    from ..version import __version__
     from . import shapes
     out = {"tpadsl": __version__, "tpadsl.assets": "1", "generator": str(shapes.GENERATOR_VERSION)}
     for dist in ("pytetwild", "warp-lang", "trimesh", "fast-simplification"):

@@ -104,7 +104,7 @@ def _prepare(args, cache, library) -> int:
     done = 0
     first = Path(args.inputs[0])
     if len(args.inputs) == 1 and (first.suffix == ".tpa" or _is_ir(first)):
-        from ..cli import load_program
+        from ..workflow import load_program
         program = load_program(str(first), args.include)
         qualities = [args.quality] if args.quality else ["Small", "Medium", "Large", "SuperLarge"]
         for shape in grammar_shapes(program):

@@ -1,4 +1,5 @@
-"""Command-line parts of captions: `tpadsl describe`, `tpadsl vocab`, `tpadsl sample --captions N`.
+"""Command-line parts of captions: `tpadsl describe`, `tpadsl vocab`, `tpadsl sample --captions N`
+(the per-scene caption writer is :func:`tpadsl.workflow.write_scene_captions`).
 
 Importing this module is cheap (no NLTK, no torch): the stages load when a command runs.
 """
@@ -49,14 +50,10 @@ def add_commands(sub) -> None:
 
 
 def cmd_describe(args) -> int:
-    from ..batch import replay_program
-    from ..scene import read_scene
-    from . import Captioner, caption_rng, captions_document
-    path = Path(args.scene)
-    scene = read_scene(path)
-    prog = replay_program(scene, path, args.ir, args.include)
+    from ..workflow import describe_scene
+    from . import captions_document
     config = config_from_args(args, args.count)
-    caps = Captioner(prog.ir, config=config).describe(scene, rng=caption_rng(scene))
+    scene, caps, prog = describe_scene(args.scene, config=config, ir_path=args.ir, include=args.include)
     if args.json:
         json.dump(captions_document(scene, caps, config=config, ir_hash=prog.hash), sys.stdout, indent=1,
                   ensure_ascii=False)
@@ -81,23 +78,3 @@ def cmd_vocab(args) -> int:
     else:
         sys.stdout.write(text)
     return 0
-
-
-# ---- per-scene captions inside `tpadsl sample` workers ----------------------------------------
-_CAPTIONERS: dict = {}
-
-
-def captions_filename(index: int) -> str:
-    return f"scene_{index:06d}.captions.json"
-
-
-def write_scene_captions(ir: dict, ir_hash: str, config, scene: dict, out: Path) -> None:
-    """Write `scene_NNNNNN.captions.json` beside the scene file."""
-    from ..scene import write_atomic
-    from . import Captioner, caption_rng, captions_document
-    cap = _CAPTIONERS.get(ir_hash)
-    if cap is None:
-        cap = _CAPTIONERS[ir_hash] = Captioner(ir, config=config)
-    caps = cap.describe(scene, rng=caption_rng(scene))
-    doc = captions_document(scene, caps, config=config, ir_hash=ir_hash)
-    write_atomic(out / captions_filename(scene["index"]), json.dumps(doc, indent=1, ensure_ascii=False) + "\n")

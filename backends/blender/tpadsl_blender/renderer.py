@@ -26,7 +26,6 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from tpadsl.backends import RenderResult, Renderer
-from tpadsl.errors import TpaError
 from tpadsl.simresult import ObjectKind, SimResult, hash_scene
 
 from . import __version__
@@ -92,6 +91,7 @@ class RendererBlender(Renderer):
     capabilities = frozenset({"cpu", "cuda", *PASSES})
     requires = ("bpy", "OpenEXR", "av")
     install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
+    passes = PASSES
 
     def __init__(self, *, engine: str | None = None, samples: int | None = None,
                  denoise: bool = True,
@@ -260,51 +260,25 @@ class RendererBlender(Renderer):
                            "sim_scene_sha256": prov.scene_sha256},
         }
 
-    # -- scene directories (the `tpadsl render` command) --
+    # -- scenes without a simulation, scene directories --
+    def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
+        """A kinematic result (ballistic rigid motion, no contacts; see
+        :mod:`tpadsl_blender.kinematic`) written to ``<scene_dir>/sim``."""
+        from .kinematic import write_kinematic_result
+        f = self.settings.frames
+        n = max(f) + 1 if f and not isinstance(f, slice) else None
+        return write_kinematic_result(scene, scene_dir, n_frames=n)
+
     def render_path(self, path: str | os.PathLike[str], *, views: int | None = None,
                     resolution: tuple[int, int] | None = None, device: str = "cpu",
                     output: str | os.PathLike[str] | None = None,
                     passes: Sequence[str] = PASSES, log=None) -> int:
-        """Render every scene under ``path`` and return an exit code (0 ok, 1 some failed).
-
-        ``path`` is a scene file, a directory holding ``scene.json`` (one scene: its result is
-        ``<dir>/sim``), or a directory of ``scene_*.json`` files from ``tpadsl sample`` (scene
-        ``X.json`` uses ``<dir>/X/sim``). A scene without a simulation result gets a kinematic
-        one (ballistic rigid motion, see :mod:`tpadsl_blender.kinematic`), said on ``log``.
-        Renders go to ``<scene dir>/render`` or ``<output>/<scene name>``. ``views`` and
-        ``resolution`` default to the scene's Render.Output features, else 4 and 256 x 256. A
-        scene that fails is reported and the others still render.
-        """
-        log = log or sys.stderr
-        jobs = scene_jobs(Path(path), None if output is None else Path(output))
-        failed = 0
-        for scene_file, scene_dir, out_dir in jobs:
-            t0 = time.perf_counter()
-            try:
-                scene = _read_scene(scene_file)
-                sim_dir = scene_dir / "sim"
-                if (sim_dir / "result.json").is_file():
-                    sim = SimResult.open(sim_dir)
-                else:
-                    from .kinematic import write_kinematic_result
-                    f = self.settings.frames
-                    n = max(f) + 1 if f and not isinstance(f, slice) else None
-                    sim = write_kinematic_result(scene, scene_dir, n_frames=n)
-                    print(f"{scene_file}: no simulation result; wrote a kinematic one "
-                          f"(ballistic rigid motion, no contacts) to {sim_dir}", file=log)
-                output = scene_looks(scene)["output"]
-                n_views = views or output.get("views", 4)
-                size = resolution or (output.get("resolution", 256),) * 2
-                res = self.render(scene, sim, out_dir=out_dir, views=n_views, device=device,
-                                  passes=passes, resolution=size)
-            except TpaError as exc:    # bad input, a failed render: this scene only
-                failed += 1
-                print(f"{scene_file}: {exc}", file=log)
-                continue
-            print(f"{scene_file}: {res.views} views x {res.n_frames} frames -> {out_dir} "
-                  f"({time.perf_counter() - t0:.1f} s)", file=log)
-        if failed:
-            print(f"{failed} of {len(jobs)} scenes failed", file=log)
+        """Render every scene under ``path`` (see :func:`tpadsl.workflow.render_scenes`), messages
+        to ``log`` (default stderr); returns an exit code (0 ok, 1 some failed)."""
+        from tpadsl.workflow import log_to, render_scenes
+        with log_to(log):
+            failed = render_scenes(self, path, views=views, resolution=resolution, device=device,
+                                   output=output, passes=passes)
         return 1 if failed else 0
 
     @staticmethod
@@ -365,35 +339,6 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
                     "look": "plastic", "color_label": None}
         out.append(look)
     return out, extra
-
-
-def _read_scene(path: Path) -> dict[str, Any]:
-    try:
-        scene = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise RenderError(f"{path}: cannot read: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise RenderError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
-    if not isinstance(scene, dict) or scene.get("format") != "tpadsl.scene":
-        raise RenderError(f"{path}: not a tpadsl scene file (format 'tpadsl.scene')")
-    return scene
-
-
-def scene_jobs(path: Path, output: Path | None) -> list[tuple[Path, Path, Path]]:
-    """(scene file, scene directory holding ``sim/``, render output) for every scene at
-    ``path`` (see :meth:`RendererBlender.render_path`)."""
-    if path.is_file():
-        files = [(path, path.parent / path.stem)]
-    elif (path / "scene.json").is_file():
-        files = [(path / "scene.json", path)]
-    elif path.is_dir():
-        files = [(f, path / f.stem) for f in sorted(path.glob("scene_*.json"))]
-        if not files:
-            raise RenderError(f"{path}: no scene.json or scene_*.json files here")
-    else:
-        raise RenderError(f"{path}: no such file or directory")
-    return [(f, d, (output / d.name) if output is not None else d / "render")
-            for f, d in files]
 
 
 def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Compiling dynamic models: roles, lets, constraints, variants, relations, conditions.
+"""Pass 4, dynamic models: roles, lets, constraints, variants, relations, conditions.
 
 A dynamic model is a tree of blocks. The model's own block holds its roles, lets and basic
 constraints; ``variant`` blocks are alternatives drawn by weight (one per group of siblings);
@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import math
 
-from . import ast
-from . import regions as R
-from .compile import _Ambiguous
-from .constraints import KINDS, holds
-from .errors import (TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean)
-from .exprs import Scope, _Fail, build_region, evaluate, is_const, is_random, resolve, to_text, walk
-from .loader import lookup
-from .span import Span
+from .. import ast
+from .. import regions as R
+from ..constraints import KINDS, holds
+from ..errors import (TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean)
+from ..exprs import Scope, _Fail, build_region, evaluate, is_const, is_random, resolve, to_text, walk
+from ..loader import lookup
+from ..span import Span
+from .context import Ambiguous
 
 
 def compile_dynamics(comp, pools) -> dict:
@@ -196,15 +196,15 @@ class _DynamicCompiler:
                 info = self.c.nodes[n]
                 try:
                     h = info.find(list(parts))
-                except _Ambiguous:
+                except Ambiguous:
                     h = None
                 hits[n] = h
             found = {n: h for n, h in hits.items() if h is not None}
             if not nodes:
-                from .exprs import _fail
+                from ..exprs import _fail
                 _fail(sink, TpaNameError(f"role '{role.name}' has no objects to draw from", span))
             if len(found) != len(nodes):
-                from .exprs import _fail
+                from ..exprs import _fail
                 missing = [n for n in nodes if n not in found]
                 names = []
                 for n in nodes:
@@ -217,7 +217,7 @@ class _DynamicCompiler:
                                          hint=f"narrow the role's pool, e.g. 'role {role.name}: target'"))
             keys = {(h[0], h[1], h[2]) for h in found.values()}
             if len(keys) != 1:
-                from .exprs import _fail
+                from ..exprs import _fail
                 _fail(sink, TpaTypeError(f"'{'.'.join(parts[:2])}' means different features for different objects "
                                          f"of role '{role.name}'", span))
             return keys.pop()

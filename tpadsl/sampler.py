@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from .compile import Program
+from .compiler import Program
 from .constraints import KINDS, holds
 from .errors import SampleError
 from .exprs import build, build_region, walk

@@ -1,0 +1,91 @@
+"""Pass 1, names: constants (resolved in dependency order, cycles reported) and the domain."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import TpaCycleError, TpaTypeError, TpaUnsatisfiableError
+from ..exprs import Scope, resolve
+from ..loader import lookup
+
+DEFAULT_DOMAIN = {"min": [-1.0, 0.0, -1.0], "max": [1.0, 2.0, 1.0]}   # [m], when a grammar gives none
+
+
+def resolve_constants(ctx):
+    pending = dict(ctx.d.consts)
+    state: dict[str, str] = {}
+
+    def const_scope(prefix):
+        return _ConstScope(ctx, prefix, pending, state, visit)
+
+    def visit(key):
+        if state.get(key) == "done":
+            return
+        df = pending[key]
+        if state.get(key) == "busy":
+            ctx.sink.add(TpaCycleError(f"constant '{key}' is defined in terms of itself", df.node.span))
+            ctx.consts[key] = {"k": "num", "v": 0.0, "t": "real"}
+            state[key] = "done"
+            return
+        state[key] = "busy"
+        scope = Scope(consts=const_scope(df.prefix), allow_random=False, where="constant")
+        e = resolve(df.node.expr, scope, ctx.sink)
+        if e is not None and e["k"] not in ("num", "str"):
+            ctx.sink.add(TpaTypeError(f"constant '{key}' must have a fixed value", df.node.expr.span))
+            e = None
+        ctx.consts[key] = e or {"k": "num", "v": 0.0, "t": "real"}
+        state[key] = "done"
+
+    for key in pending:
+        visit(key)
+
+
+def domain(ctx):
+    if ctx.d.domain is None:
+        return _default_domain()
+    dd, prefix = ctx.d.domain
+    scope = Scope(consts=ctx.const_scope(prefix), allow_random=False, where="domain")
+    lo, hi = resolve(dd.lo, scope, ctx.sink), resolve(dd.hi, scope, ctx.sink)
+    if lo is None or hi is None:
+        return _default_domain()
+    if lo["t"] != "vec3" or hi["t"] != "vec3" or lo["k"] != "num" or hi["k"] != "num":
+        ctx.sink.add(TpaTypeError("a domain is 'domain [x0, y0, z0] .. [x1, y1, z1]' with constant vectors",
+                                   dd.span))
+        return _default_domain()
+    if not all(math.isfinite(x) for x in lo["v"] + hi["v"]):
+        ctx.sink.add(TpaTypeError("the domain must be finite", dd.span))
+        return _default_domain()
+    if any(a >= b for a, b in zip(lo["v"], hi["v"])):
+        ctx.sink.add(TpaUnsatisfiableError("the domain is empty: each lower bound must be below its upper "
+                                            "bound", dd.span))
+    return {"min": lo["v"], "max": hi["v"]}
+
+
+def _default_domain() -> dict:
+    return {k: list(v) for k, v in DEFAULT_DOMAIN.items()}
+
+
+class _ConstScope(dict):
+    """A mapping of constant names that resolves constants lazily, in dependency order."""
+
+    def __init__(self, comp, prefix, pending, state, visit):
+        super().__init__()
+        self.comp, self.prefix, self.pending, self.visit = comp, prefix, pending, visit
+
+    def _key(self, name):
+        return lookup(self.pending, name, self.prefix)
+
+    def __contains__(self, name):
+        return self._key(name) is not None
+
+    def __getitem__(self, name):
+        key = self._key(name)
+        self.visit(key)
+        return self.comp.consts[key]
+
+    def __iter__(self):
+        return iter(self.pending)
+
+    def keys(self):
+        return self.pending.keys()
+

@@ -1,0 +1,350 @@
+"""Orchestration, written against the stage functions and the backend interfaces: load a
+program, sample many scenes (in several processes), write their captions, replay a scene file,
+simulate and render scene files. The CLI parses arguments and calls these.
+
+Messages go to the ``tpadsl`` logger (:func:`log_to` sends them to a stream).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import multiprocessing as mp
+import shutil
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from .compiler import Program, compile_file
+from .errors import SampleError, SceneFormatError, TpaError
+from .sampler import MAX_ATTEMPTS, Sampler
+from .scene import dumps, read_scene, render_output, scene_filename, write_atomic
+
+log = logging.getLogger(__name__)
+
+CHUNK = 64
+_WORKER: dict = {}
+_CAPTIONERS: dict = {}
+
+
+# ---- messages ------------------------------------------------------------------------------
+
+
+class _StreamHandler(logging.Handler):
+    """Writes each message on its own line to ``stream`` (``None``: the current ``sys.stderr``)."""
+
+    def __init__(self, stream=None):
+        super().__init__(logging.INFO)
+        self.stream = stream
+        self.setFormatter(logging.Formatter("%(message)s"))
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            (self.stream or sys.stderr).write(self.format(record) + "\n")
+        except Exception:  # noqa: BLE001 - logging must not raise
+            self.handleError(record)
+
+
+@contextlib.contextmanager
+def log_to(stream=None, *, level: int = logging.INFO):
+    """Within the block, messages of the ``tpadsl`` loggers at ``level`` and above go to
+    ``stream`` (default: ``sys.stderr`` at the time of each message)."""
+    root = logging.getLogger("tpadsl")
+    handler = _StreamHandler(stream)
+    handler.setLevel(level)
+    old_level, old_propagate = root.level, root.propagate
+    root.addHandler(handler)
+    root.setLevel(min(level, old_level) if old_level else level)
+    root.propagate = False
+    try:
+        yield handler
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(old_level)
+        root.propagate = old_propagate
+
+
+# ---- programs ------------------------------------------------------------------------------
+
+
+def default_grammar() -> str:
+    """Path of the embedded default grammar (TPA-Net)."""
+    from importlib import resources
+    return str(resources.files("tpadsl.grammar").joinpath("tpa_net.tpa"))
+
+
+def load_program(path, include=()) -> Program:
+    """A Program from a .tpa file or an IR .json file."""
+    from .jsonfile import read_json
+    p = Path(path)
+    if p.suffix == ".json":
+        return Program.from_ir(read_json(p, what="IR file"))
+    return compile_file(p, search_path=list(include))
+
+
+# ---- sampling many scenes ------------------------------------------------------------------
+
+
+def _init_worker(ir: dict, source, output, max_attempts, captions=None):
+    prog = Program.from_ir(ir)
+    _WORKER["sampler"] = Sampler(prog, source=source, max_attempts=max_attempts)
+    _WORKER["output"] = Path(output) if output else None
+    _WORKER["captions"] = (prog.ir, prog.hash, captions) if captions is not None else None
+
+
+def _run_chunk(args):
+    seed, indices = args
+    sampler, out = _WORKER["sampler"], _WORKER["output"]
+    models, failed, texts = Counter(), [], []
+    for i in indices:
+        try:
+            scene = sampler.sample(seed=seed, index=i)
+        except SampleError as e:
+            failed.append({"index": i, "error": str(e)})
+            continue
+        models[f"{scene['dynamic']['model']}/{scene['dynamic']['relation']}"] += 1
+        text = dumps(scene)
+        if out is None:
+            texts.append(text)
+        else:
+            write_atomic(out / scene_filename(i), text)
+            if _WORKER.get("captions") is not None:     # scene_NNNNNN.captions.json beside the scene
+                write_scene_captions(*_WORKER["captions"], scene, out)
+    return len(indices) - len(failed), models, failed, texts
+
+
+def sample_many(program: Program, *, source, seed, start, count, output=None, workers=1, max_attempts=None,
+                progress=False, captions=None, emit=None) -> dict:
+    """Sample scenes start .. start+count-1 of ``seed``; write them to ``output`` (a directory,
+    with ``ir.json`` and ``manifest.json``) or pass each scene's text to ``emit`` (default: stdout).
+    ``captions`` (a :class:`~tpadsl.captions.CaptionConfig`) also writes captions beside each
+    scene. Returns the manifest (counts, failures, dynamic models drawn)."""
+    max_attempts = max_attempts or MAX_ATTEMPTS
+    emit = emit or sys.stdout.write
+    out = Path(output) if output else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / "ir.json", program.to_json())
+    chunks = [(seed, list(range(a, min(start + count, a + CHUNK)))) for a in range(start, start + count, CHUNK)]
+    models, failed, written = Counter(), [], 0
+    t0 = last = time.perf_counter()
+
+    def consume(res):
+        nonlocal written, last
+        n, m, f, texts = res
+        written += n
+        models.update(m)
+        failed.extend(f)
+        for t in texts:
+            emit(t)
+        now = time.perf_counter()
+        if progress and now - last > 1.0:
+            last = now
+            log.info("  %d/%d scenes (%.0f/s)", written + len(failed), count, written / (now - t0))
+
+    initargs = (program.ir, source, output, max_attempts, captions)
+    if workers <= 1 or len(chunks) <= 1:
+        _init_worker(*initargs)
+        for ch in chunks:
+            consume(_run_chunk(ch))
+    else:
+        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        with ctx.Pool(workers, initializer=_init_worker, initargs=initargs) as pool:
+            for res in pool.imap(_run_chunk, chunks):
+                consume(res)
+    failed.sort(key=lambda f: f["index"])
+    report = {"format": "tpadsl.samples", "seed": seed, "start": start, "count": count, "written": written,
+              "failed": failed, "ir_hash": program.hash, "source": source,
+              "models": dict(sorted(models.items())), "seconds": round(time.perf_counter() - t0, 3)}
+    if out is not None:
+        write_atomic(out / "manifest.json", json.dumps(report, indent=1) + "\n")
+    return report
+
+
+# ---- captions ------------------------------------------------------------------------------
+
+
+def captions_filename(index: int) -> str:
+    return f"scene_{index:06d}.captions.json"
+
+
+def write_scene_captions(ir: dict, ir_hash: str, config, scene: dict, out: Path) -> None:
+    """Write ``scene_NNNNNN.captions.json`` beside the scene file (one Captioner per IR)."""
+    from .captions import Captioner, caption_rng, captions_document
+    cap = _CAPTIONERS.get(ir_hash)
+    if cap is None:
+        cap = _CAPTIONERS[ir_hash] = Captioner(ir, config=config)
+    caps = cap.describe(scene, rng=caption_rng(scene))
+    doc = captions_document(scene, caps, config=config, ir_hash=ir_hash)
+    write_atomic(out / captions_filename(scene["index"]), json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
+
+
+def describe_scene(scene_path, *, config, ir_path=None, include=()) -> tuple[dict, list, Program]:
+    """Captions of one scene file: (scene, captions, the program it was sampled from)."""
+    from .captions import Captioner, caption_rng
+    path = Path(scene_path)
+    scene = read_scene(path)
+    prog = replay_program(scene, path, ir_path, include)
+    caps = Captioner(prog.ir, config=config).describe(scene, rng=caption_rng(scene))
+    return scene, caps, prog
+
+
+# ---- replay --------------------------------------------------------------------------------
+
+
+def replay(scene_path, *, ir_path=None, output=None, check=False, include=(), emit=None) -> int:
+    """Re-sample the scene a file records (same IR, seed and index) and write it to ``output``,
+    pass it to ``emit`` (default stdout), or with ``check`` compare it with the file. Returns 0,
+    or 1 when ``check`` finds a difference."""
+    scene_path = Path(scene_path)
+    scene = read_scene(scene_path)
+    prog = replay_program(scene, scene_path, ir_path, include)
+    sampler = Sampler(prog, source=scene["ir"]["source"])
+    again = dumps(sampler.sample(seed=scene["seed"], index=scene["index"]))
+    if check:
+        same = again == scene_path.read_text(encoding="utf-8")
+        (log.info if same else log.warning)("%s: %s", scene_path, "identical" if same else "DIFFERENT")
+        return 0 if same else 1
+    if output:
+        out = Path(output)
+        out.mkdir(parents=True, exist_ok=True)
+        write_atomic(out / scene_filename(scene["index"]), again)
+    else:
+        (emit or sys.stdout.write)(again)
+    return 0
+
+
+def replay_program(scene, scene_path: Path, ir_path=None, include=()) -> Program:
+    """The Program a scene file was sampled from: ``ir_path``, else the source the scene records,
+    else the ir.json beside it; the IR hash must match the scene's."""
+    want = scene["ir"]["hash"]
+    tried = []
+    cands = [ir_path] if ir_path else [scene["ir"]["source"], str(Path(scene_path).parent / "ir.json")]
+    for c in cands:
+        if not c or not Path(c).exists():
+            tried.append(f"{c} (missing)")
+            continue
+        try:
+            prog = load_program(c, include)
+        except TpaError as e:
+            tried.append(f"{c} ({e.message})")
+            continue
+        if prog.hash == want:
+            return prog
+        tried.append(f"{c} (IR hash {prog.hash[:19]}..., the scene needs {want[:19]}...)")
+    raise SceneFormatError(f"{scene_path}: cannot find the grammar this scene was sampled from; tried "
+                           + "; ".join(tried), hint="pass it with --ir")
+
+
+# ---- simulation ----------------------------------------------------------------------------
+
+
+def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Mapping[str, Any] | None = None,
+                    device: str = "cpu", overwrite: bool = False) -> int:
+    """Simulate scene files, each with ``backend`` or an installed simulator of its family;
+    results go to ``<dir>/<scene name>/sim``. Returns the number of scenes that failed."""
+    from .backends import SimulationFailed, find_simulator, load_backend
+    from .paths import cache_dir
+    from .simresult import result_dir
+    options = dict(options or {})
+    failed = 0
+    sims: dict = {}
+    try:
+        for path in map(Path, paths):
+            scene = read_scene(path)
+            key = backend or scene["simulator"]
+            if key not in sims:
+                sim = load_backend(backend, **options) if backend else find_simulator(key, **options)
+                sim.prepare(cache_dir=cache_dir("sim"), device=device)
+                sims[key] = sim
+            out = path.parent / path.stem
+            if result_dir(out).exists():
+                if not overwrite:
+                    log.warning("%s: result exists in %s (use --overwrite)", path, result_dir(out))
+                    continue
+                shutil.rmtree(result_dir(out))
+            t0 = time.perf_counter()
+            try:
+                res = sims[key].run(scene, out_dir=out, device=device)
+            except SimulationFailed as e:
+                failed += 1
+                log.error("%s: %s", path, e)
+                continue
+            log.info("%s: %d frames in %.1f s -> %s", path, res.n_frames, time.perf_counter() - t0, result_dir(out))
+    finally:
+        for sim in sims.values():
+            sim.close()
+    return failed
+
+
+# ---- rendering -----------------------------------------------------------------------------
+
+
+def scene_jobs(path: Path, output: Path | None) -> list[tuple[Path, Path, Path]]:
+    """(scene file, scene directory holding ``sim/``, render output) for every scene at ``path``:
+    a scene file (its result is ``<dir>/<name>/sim``), a directory holding ``scene.json`` (result
+    ``<dir>/sim``) or a directory of ``scene_*.json`` files. Renders go to ``<scene dir>/render``
+    or ``<output>/<scene name>``."""
+    if path.is_file():
+        files = [(path, path.parent / path.stem)]
+    elif (path / "scene.json").is_file():
+        files = [(path / "scene.json", path)]
+    elif path.is_dir():
+        files = [(f, path / f.stem) for f in sorted(path.glob("scene_*.json"))]
+        if not files:
+            raise SceneFormatError(f"{path}: no scene.json or scene_*.json files here")
+    else:
+        raise SceneFormatError(f"{path}: no such file or directory")
+    return [(f, d, (output / d.name) if output is not None else d / "render") for f, d in files]
+
+
+def render_scenes(renderer, path, *, views: int | None = None, resolution: tuple[int, int] | None = None,
+                  device: str = "cpu", output=None, passes: Sequence[str] | None = None) -> int:
+    """Render every scene at ``path`` (see :func:`scene_jobs`) with ``renderer`` (a
+    :class:`~tpadsl.backends.Renderer`) through its ``render_many``; returns the number of scenes
+    that failed (a scene that fails is reported and the others still render).
+
+    A scene without a simulation result gets the renderer's ``fallback_result`` (if it has one).
+    ``views`` and ``resolution`` default to the scene's ``Render.Output`` features, else 4 and
+    256 x 256; ``passes`` to every pass the renderer has.
+    """
+    from .backends import RenderJob
+    from .simresult import SimResult
+    jobs = scene_jobs(Path(path), None if output is None else Path(output))
+    failed = 0
+    started: dict[Path, float] = {}
+
+    def load():
+        nonlocal failed
+        for scene_file, scene_dir, out_dir in jobs:
+            started[out_dir] = time.perf_counter()
+            try:
+                scene = read_scene(scene_file)
+                sim_dir = scene_dir / "sim"
+                if (sim_dir / "result.json").is_file():
+                    sim = SimResult.open(sim_dir)
+                else:
+                    sim = renderer.fallback_result(scene, scene_dir)
+                    log.info("%s: no simulation result; wrote a %s one to %s", scene_file,
+                             sim.provenance.simulator, sim_dir)
+                want = render_output(scene)
+                size = resolution or (want.get("resolution", 256),) * 2
+                yield RenderJob(name=str(scene_file), scene=scene, sim=sim, out_dir=out_dir,
+                                views=views or want.get("views", 4), resolution=size)
+            except TpaError as exc:
+                failed += 1
+                log.error("%s: %s", scene_file, exc)
+
+    for job, outcome in renderer.render_many(load(), device=device, passes=passes):
+        if isinstance(outcome, TpaError):
+            failed += 1
+            log.error("%s: %s", job.name, outcome)
+            continue
+        log.info("%s: %d views x %d frames -> %s (%.1f s)", job.name, outcome.views, outcome.n_frames,
+                 job.out_dir, time.perf_counter() - started[job.out_dir])
+    if failed:
+        log.warning("%d of %d scenes failed", failed, len(jobs))
+    return failed
