@@ -14,7 +14,7 @@ import pytest
 import tpadsl.backends as backends
 from tpadsl.backends import (
     Backend, BackendError, BackendInfo, BackendNotFoundError, BackendUnavailableError,
-    RenderResult, Simulator, SimulationFailed, available_backends, backends_main,
+    RenderResult, Simulator, SimulationFailed, available_backends,
     find_simulator, format_backends_table, load_backend,
 )
 from tpadsl.errors import TpaError
@@ -159,7 +159,8 @@ def test_table_and_command(fake_dist, capsys):
     assert header.split() == ["NAME", "DISTRIBUTION", "VERSION", "ENTRY", "POINT"]
     assert rows[0].split() == ["fake-broken", "tpadsl-fake-backend", "0.1.0",
                                f"{BROKEN_MODULE}:SimulatorBroken"]
-    assert backends_main([]) == 0
+    from tpadsl.cli import main
+    assert main(["backends"]) == 0
     assert "fake-rest" in capsys.readouterr().out
     assert FAKE_MODULE not in sys.modules
     assert format_backends_table([]) == "no backends installed"

@@ -124,9 +124,37 @@ def test_edges_are_read_from_function_level_and_relative_imports():
     assert "tpadsl.errors" in graph["tpadsl.compiler.nodes"]
 
 
+def test_every_relative_import_names_a_module():
+    bad = []
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level and _resolve(module, node) not in MODULES:
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: {'.' * node.level}{node.module or ''}")
+    assert not bad, "relative imports of missing modules (moved code?):\n" + "\n".join(bad)
+
+
 def test_no_module_takes_part_in_an_import_cycle():
     cycles = find_cycles(import_graph())
     assert not cycles, "import cycles in tpadsl/: " + "; ".join(" <-> ".join(c) for c in cycles)
+
+
+def test_no_module_is_too_long():
+    long = {m: n for m, p in MODULES.items() if (n := len(p.read_text(encoding="utf-8").splitlines()))
+            > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines: {long}"
+
+
+def _functions(path: Path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            yield node.name, node.lineno, node.end_lineno - node.lineno + 1
+
+
+def test_no_function_is_too_long():
+    long = [f"{p.relative_to(ROOT)}:{line} {name} ({n} lines)" for p in MODULES.values()
+            for name, line, n in _functions(p) if n > MAX_FUNCTION_LINES]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines:\n" + "\n".join(long)
 
 
 @pytest.mark.parametrize("name", ["parse", "compile_file", "compile_source", "sample"])

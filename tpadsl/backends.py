@@ -17,53 +17,20 @@ import abc
 import enum
 import importlib.util
 import inspect
-import sys
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Iterator, Mapping, Sequence
 
-from .errors import TpaError, did_you_mean
+# The backend errors live with the others in tpadsl.errors; backends import them from here.
+from .errors import (BackendError, BackendNotFoundError, BackendUnavailableError, SimulationFailed,  # noqa: F401
+                     TpaError, did_you_mean)
 
 if TYPE_CHECKING:
     from .simresult import SimResult, SimResultWriter
 
 ENTRY_POINT_GROUP = "tpadsl.backends"
-
-
-# ---- errors -------------------------------------------------------------------------------
-
-
-class BackendError(TpaError):
-    """A backend cannot be found, loaded or run."""
-
-
-class BackendNotFoundError(BackendError):
-    """No installed backend has the requested name or family."""
-
-
-class BackendUnavailableError(BackendError):
-    """A backend is installed but cannot run here (missing dependency or device)."""
-
-
-class SimulationFailed(BackendError):
-    """A simulation ran but failed (divergence, inverted elements, time-out).
-
-    ``reason`` is a short machine-friendly cause, e.g. ``"diverged"``; ``frame`` is the output
-    frame at which it was detected, when known.
-    """
-
-    def __init__(self, reason: str, *, detail: str = "", frame: int | None = None,
-                 backend: str | None = None):
-        at = f" at frame {frame}" if frame is not None else ""
-        by = f"{backend}: " if backend else ""
-        more = f" ({detail})" if detail else ""
-        super().__init__(f"{by}simulation failed{at}: {reason}{more}")
-        self.reason = reason
-        self.detail = detail
-        self.frame = frame
-        self.backend = backend
 
 
 # ---- interface ----------------------------------------------------------------------------
@@ -256,10 +223,10 @@ def _entry_point(name: str) -> metadata.EntryPoint:
     names = sorted({ep.name for ep in eps})
     listed = f"installed: {', '.join(names)}" if names else "no backends installed"
     raise BackendNotFoundError(f"unknown backend {name!r}; {listed}",
-                               hint=did_you_mean(name, names) or _INSTALL_HINT)
+                               hint=did_you_mean(name, names) or INSTALL_HINT)
 
 
-_INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
+INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
 
 
 def _missing_requirements(cls: type[Backend]) -> list[str]:
@@ -357,7 +324,7 @@ def find_simulator(family: str, *, capabilities: Iterable[str] = (), **options: 
     if broken:
         have += f"; could not import: {', '.join(broken)}"
     raise BackendNotFoundError(f"no simulator of family {family!r}{need}; {have}",
-                               hint=did_you_mean(family, families) or _INSTALL_HINT)
+                               hint=did_you_mean(family, families) or INSTALL_HINT)
 
 
 def find_renderer(name: str | None = None, **options: Any) -> Renderer:
@@ -383,10 +350,10 @@ def find_renderer(name: str | None = None, **options: Any) -> Renderer:
             return r
     if unavailable:
         raise unavailable[0]
-    raise BackendNotFoundError("no renderer installed", hint=_INSTALL_HINT)
+    raise BackendNotFoundError("no renderer installed", hint=INSTALL_HINT)
 
 
-# ---- the `tpadsl backends` command --------------------------------------------------------
+# ---- the `tpadsl backends` table --------------------------------------------------------
 
 
 def format_backends_table(infos: Sequence[BackendInfo]) -> str:
@@ -398,18 +365,3 @@ def format_backends_table(infos: Sequence[BackendInfo]) -> str:
     widths = [max(len(r[c]) for r in rows) for c in range(3)]
     return "\n".join(
         "  ".join(cell.ljust(w) for cell, w in zip(r[:3], widths)) + "  " + r[3] for r in rows)
-
-
-def backends_main(argv: Sequence[str] | None = None) -> int:
-    """``tpadsl backends``: print the installed backends; returns the exit code (0, or 2 for
-    unexpected arguments)."""
-    if argv:
-        print(f"usage: tpadsl backends\nerror: unexpected arguments: {' '.join(argv)}",
-              file=sys.stderr)
-        return 2
-    infos = available_backends()
-    print(format_backends_table(infos))
-    if not infos:
-        print(f"hint: {_INSTALL_HINT} (a distribution with an entry point in group "
-              f"{ENTRY_POINT_GROUP!r})")
-    return 0

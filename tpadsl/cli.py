@@ -24,6 +24,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--traceback", action="store_true", help="show internal tracebacks")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
+    _add_grammar_commands(sub)
+    from .captions.cli import add_commands as add_caption_commands   # cheap: no torch
+    add_caption_commands(sub)
+    b = sub.add_parser("backends", help="list installed simulator and renderer backends")
+    b.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    _add_backend_commands(sub)
+    from .assets.cli import add_parser as add_assets_parser   # cheap: no trimesh/warp at import
+    add_assets_parser(sub)
+    return p
+
+
+def _add_grammar_commands(sub) -> None:
+    """``compile``, ``check`` and ``sample``."""
     c = sub.add_parser("compile", help="compile a .tpa grammar to JSON IR")
     c.add_argument("file", help=".tpa file")
     c.add_argument("-o", "--output", help="IR file to write (default: stdout)")
@@ -46,13 +59,12 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--ir", help="with --replay: grammar or IR to use instead of the one the scene names")
     s.add_argument("-I", "--include", action="append", default=[], metavar="DIR")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress output")
-    from .captions.cli import add_caption_options, add_commands as add_caption_commands   # cheap: no torch
+    from .captions.cli import add_caption_options   # cheap: no torch
     add_caption_options(s)
-    add_caption_commands(sub)
 
-    b = sub.add_parser("backends", help="list installed simulator and renderer backends")
-    b.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
+def _add_backend_commands(sub) -> None:
+    """``simulate`` and ``render``."""
     m = sub.add_parser("simulate", help="simulate scene files with a simulator of their family")
     m.add_argument("scenes", nargs="+", metavar="SCENE", help="scene files (results go to <dir>/<name>/sim)")
     m.add_argument("--backend", help="simulator backend name (default: any installed one of the scene's family)")
@@ -77,10 +89,6 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--overwrite", action="store_true", help="replace existing renders")
     r.add_argument("--timeout", type=float, default=3600.0, help="seconds per scene before Blender is stopped")
     r.add_argument("--backend", default=None, help="renderer backend name (default: the first installed renderer)")
-
-    from .assets.cli import add_parser as add_assets_parser   # cheap: no trimesh/warp at import
-    add_assets_parser(sub)
-    return p
 
 
 def main(argv=None) -> int:
@@ -135,8 +143,15 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_backends(args) -> int:
-    from .backends import backends_main
-    return backends_main(args.rest)
+    from .backends import ENTRY_POINT_GROUP, INSTALL_HINT, available_backends, format_backends_table
+    if args.rest:
+        print(f"usage: tpadsl backends\nerror: unexpected arguments: {' '.join(args.rest)}", file=sys.stderr)
+        return EXIT_USAGE
+    infos = available_backends()
+    print(format_backends_table(infos))
+    if not infos:
+        print(f"hint: {INSTALL_HINT} (a distribution with an entry point in group {ENTRY_POINT_GROUP!r})")
+    return EXIT_OK
 
 
 def _cmd_sample(args) -> int:

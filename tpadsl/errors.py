@@ -88,6 +88,40 @@ class SceneFormatError(TpaError):
     """A scene or IR file is malformed or does not match its schema."""
 
 
+# ---- backends (re-exported by tpadsl.backends) ----
+
+
+class BackendError(TpaError):
+    """A backend cannot be found, loaded or run."""
+
+
+class BackendNotFoundError(BackendError):
+    """No installed backend has the requested name or family."""
+
+
+class BackendUnavailableError(BackendError):
+    """A backend is installed but cannot run here (missing dependency or device)."""
+
+
+class SimulationFailed(BackendError):
+    """A simulation ran but failed (divergence, inverted elements, time-out).
+
+    ``reason`` is a short machine-friendly cause, e.g. ``"diverged"``; ``frame`` is the output
+    frame at which it was detected, when known.
+    """
+
+    def __init__(self, reason: str, *, detail: str = "", frame: int | None = None,
+                 backend: str | None = None):
+        at = f" at frame {frame}" if frame is not None else ""
+        by = f"{backend}: " if backend else ""
+        more = f" ({detail})" if detail else ""
+        super().__init__(f"{by}simulation failed{at}: {reason}{more}")
+        self.reason = reason
+        self.detail = detail
+        self.frame = frame
+        self.backend = backend
+
+
 class TpaErrorGroup(TpaError):
     """Several errors, reported together in source order."""
 

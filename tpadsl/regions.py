@@ -2,7 +2,7 @@
 
 A label's value distribution has a support; after constraints move a value, the value gets the
 label whose support contains it (or the nearest one). Regions are computed by interval
-arithmetic over the label's expression (see :func:`tpadsl.exprs.build_region`).
+arithmetic over the label's expression (see :func:`tpadsl.closures.build_region`).
 
 Kinds: :class:`Interval` (scalars), :class:`Box` (vectors, componentwise), :class:`Dirs` (unit
 directions within an angle band of an axis), :class:`Values` (a finite set, e.g. strings).

@@ -8,7 +8,8 @@ import math
 
 from .. import ast
 from ..errors import TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean
-from ..exprs import Scope, is_random, resolve, walk
+from ..exprir import is_random, walk
+from ..exprs import Scope, resolve
 from ..loader import lookup
 from .context import FEATURE_TYPES, FeatDef, NodeInfo, label_names
 
@@ -176,29 +177,7 @@ def _feature_ir(ctx, info: NodeInfo, f: FeatDef):
     bad_case = False
     groups = [(None, f.labels)] if not f.cases else [(c, c.labels) for c in f.cases]
     for case, labs in groups:
-        idxs, seen = [], {}
-        for lab in labs:
-            if lab.name in seen:
-                ctx.sink.add(TpaNameError(f"label '{lab.name}' appears twice in feature '{f.key}' "
-                                           f"(first at {seen[lab.name]})", lab.span))
-                continue
-            seen[lab.name] = lab.span
-            e = resolve(lab.expr, scope, ctx.sink)
-            if e is not None:
-                if e["t"] != want:
-                    ctx.sink.add(TpaTypeError(f"label '{lab.name}' of {d.type} feature '{f.key}' has a "
-                                               f"{e['t']} value", lab.expr.span))
-                if e["k"] == "num" and not all(math.isfinite(x) for x in _flat(e["v"])):
-                    ctx.sink.add(TpaTypeError(f"label '{lab.name}' has an infinite value", lab.expr.span))
-                if not lab.draw and is_random(e):
-                    ctx.sink.add(TpaTypeError(f"label '{lab.name}' uses '=' but its value is random",
-                                               lab.expr.span, hint="write '~' to draw from a distribution"))
-                deps += [n["f"] for n in walk(e) if n["k"] == "feat"]
-            w = 1.0 if lab.weight is None else lab.weight
-            if not math.isfinite(w) or w < 0:
-                ctx.sink.add(TpaTypeError("a label weight must be a finite, non-negative number", lab.span))
-            idxs.append(len(labels))
-            labels.append({"name": lab.name, "weight": w, "expr": e, "span": str(lab.span)})
+        idxs = _labels_ir(ctx, f, labs, scope, want, labels, deps)
         anchor = case.span if case else d.span
         if not idxs:
             ctx.sink.add(TpaUnsatisfiableError(f"feature '{f.key}' has no labels", anchor))
@@ -209,10 +188,10 @@ def _feature_ir(ctx, info: NodeInfo, f: FeatDef):
             if k != "*" and parent_labels and k not in parent_labels:
                 bad_case = True
                 ctx.sink.add(TpaNameError(f"'{k}' is not a label of '{given}'", ctx.word_span(case.span, k),
-                                           hint=did_you_mean(k, parent_labels)))
+                                          hint=did_you_mean(k, parent_labels)))
             if k in cases:
                 ctx.sink.add(TpaNameError(f"label '{k}' of '{given}' has two 'when' blocks",
-                                           ctx.word_span(case.span, k)))
+                                          ctx.word_span(case.span, k)))
             cases[k] = idxs
     # A misspelt 'when' label would also leave its parent label uncovered: report it once.
     if given is not None and "*" not in cases and not bad_case:
@@ -224,6 +203,35 @@ def _feature_ir(ctx, info: NodeInfo, f: FeatDef):
     fir = {"key": f.key, "attr": f.attr, "name": d.name, "title": d.title, "type": d.type, "unit": d.unit,
            "given": given, "span": str(d.span), "labels": labels, "cases": cases}
     return fir, deps
+
+
+def _labels_ir(ctx, f: FeatDef, labs, scope, want: str, labels: list, deps: list) -> list[int]:
+    """Resolve one group of labels (a feature's, or one ``when`` block's) into ``labels``, adding
+    the features they read to ``deps``; the indices of the group's labels."""
+    idxs, seen = [], {}
+    for lab in labs:
+        if lab.name in seen:
+            ctx.sink.add(TpaNameError(f"label '{lab.name}' appears twice in feature '{f.key}' "
+                                      f"(first at {seen[lab.name]})", lab.span))
+            continue
+        seen[lab.name] = lab.span
+        e = resolve(lab.expr, scope, ctx.sink)
+        if e is not None:
+            if e["t"] != want:
+                ctx.sink.add(TpaTypeError(f"label '{lab.name}' of {f.decl.type} feature '{f.key}' has a "
+                                          f"{e['t']} value", lab.expr.span))
+            if e["k"] == "num" and not all(math.isfinite(x) for x in _flat(e["v"])):
+                ctx.sink.add(TpaTypeError(f"label '{lab.name}' has an infinite value", lab.expr.span))
+            if not lab.draw and is_random(e):
+                ctx.sink.add(TpaTypeError(f"label '{lab.name}' uses '=' but its value is random",
+                                          lab.expr.span, hint="write '~' to draw from a distribution"))
+            deps += [n["f"] for n in walk(e) if n["k"] == "feat"]
+        w = 1.0 if lab.weight is None else lab.weight
+        if not math.isfinite(w) or w < 0:
+            ctx.sink.add(TpaTypeError("a label weight must be a finite, non-negative number", lab.span))
+        idxs.append(len(labels))
+        labels.append({"name": lab.name, "weight": w, "expr": e, "span": str(lab.span)})
+    return idxs
 
 
 def _topo(ctx, info: NodeInfo, feats, deps) -> list[str]:

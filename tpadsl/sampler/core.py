@@ -1,0 +1,269 @@
+"""The sampler proper: expanding the parse tree, drawing features, choosing the dynamic model, its
+variants, relation and roles, and the attempt loop (see :mod:`tpadsl.sampler`)."""
+
+from __future__ import annotations
+
+
+import numpy as np
+
+from ..compiler import Program
+from ..constraints import holds
+from ..errors import SampleError
+from .. import regions as R
+from .draws import _Ctx, _Uniform, _cumulate, _pick
+from .plans import (Obj, _Feature, _Model, _NodePlan)
+from .record import build_scene
+from .solve import ConstraintSolver
+
+MAX_ATTEMPTS = 200
+MAX_PASSES = 6
+MAX_DEPTH = 32
+MAX_NODES = 10_000
+
+
+class Sampler(ConstraintSolver):
+    """Samples scenes from a compiled :class:`Program`; build once, call :meth:`sample` often."""
+
+    def __init__(self, program: Program, *, max_attempts: int = MAX_ATTEMPTS, source: str | None = None):
+        ir = program.ir
+        self.program, self.ir, self.source = program, ir, source
+        self.max_attempts = max_attempts
+        self.plans = {k: _NodePlan(n) for k, n in ir["nodes"].items() if k in ir["symbols"]}
+        # A private copy: the program's IR must stay exactly what its hash says.
+        self.symbols = {k: {**s, "children": [{**c, "_cum": _cumulate(c["count"]["weights"])}
+                                              for c in s["children"]]}
+                        for k, s in ir["symbols"].items()}
+        self.models = [_Model(k, dm) for k, dm in ir["dynamics"].items()]
+        self.pools = {k: set(v["nodes"]) for k, v in ir["pools"].items()}
+        self.dmin, self.dmax = tuple(ir["domain"]["min"]), tuple(ir["domain"]["max"])
+        self.sim_rules = ir["simulators"]
+        self._feasible_cache: dict = {}
+
+    # ---- the parse tree --------------------------------------------------------------------------
+    def _expand(self, draw):
+        counters: dict[str, int] = {}
+        objs: list[Obj] = []
+
+        def visit(sym, depth):
+            if depth > MAX_DEPTH or len(objs) > MAX_NODES:
+                raise SampleError(f"the parse tree grew deeper than {MAX_DEPTH} levels or past {MAX_NODES} nodes "
+                                  f"(at symbol '{sym}'): the grammar recurses too much")
+            s = self.symbols[sym]
+            k = counters.get(sym, 0)
+            counters[sym] = k + 1
+            node = {"id": f"{sym}_{k}" if s["node"] else f"{sym}#{k}", "symbol": sym}
+            if s["node"]:
+                obj = Obj(node["id"], self.plans[sym])
+                objs.append(obj)
+                node["_obj"] = obj
+            kids = []
+            for c in s["children"]:
+                if s["op"] == "opt" and draw() >= c["prob"]:
+                    continue
+                cum, total = c["_cum"]
+                n = c["count"]["values"][_pick(cum, total, draw())]
+                for _ in range(n):
+                    kids.append(visit(c["symbol"], depth + 1))
+            node["children"] = kids
+            return node
+
+        return visit(self.ir["start"], 0), objs
+
+    # ---- features --------------------------------------------------------------------------------
+    def _sample_features(self, obj: Obj, ctx: _Ctx):
+        ctx.feats = vals = obj.values
+        labels = obj.labels
+        draw = ctx.draw
+        for f in obj.plan.features:
+            if f.given is None:
+                labs, cum, total = f.cases["*"]
+            else:
+                labs, cum, total = f.case(obj)
+            if len(labs) > 1:
+                x = draw() * total
+                for lab, c in zip(labs, cum):
+                    if x < c:
+                        break
+            else:
+                lab = labs[0]
+            labels[f.key] = lab.name
+            v = lab.value(ctx)
+            vals[f.key] = v if f.plain else f.finish(v)
+
+    def _redraw(self, obj: Obj, f: _Feature, ctx: _Ctx):
+        """A fresh value of feature f from the labels of its current case (label by weight)."""
+        return self._redraw_labelled(obj, f, ctx)[1]
+
+    def _redraw_labelled(self, obj: Obj, f: _Feature, ctx: _Ctx):
+        """(label, value): a fresh draw of feature f from a label of its current case."""
+        saved = ctx.feats, ctx.memo
+        ctx.feats, ctx.memo = obj.values, None
+        labs, cum, total = f.case(obj)
+        lab = labs[_pick(cum, total, ctx.draw())]
+        v = f.finish(lab.value(ctx))
+        ctx.feats, ctx.memo = saved
+        return lab.name, v
+
+    def _hull(self, obj: Obj, f: _Feature, ctx: _Ctx):
+        saved = ctx.feats
+        ctx.feats = obj.values
+        labs = f.case(obj)[0]
+        h = R.hull([lab.region(ctx) for lab in labs])
+        ctx.feats = saved
+        return h
+
+    # ---- one scene -------------------------------------------------------------------------------
+    def sample(self, *, seed: int, index: int) -> dict:
+        """Scene ``index`` of ``seed`` as a JSON-ready dict."""
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+        draw = _Uniform(rng)
+        tree, objs = self._expand(draw)
+        ctx = _Ctx(draw)
+        failures: dict[str, list] = {}
+        for attempt in range(1, self.max_attempts + 1):
+            for o in objs:
+                self._sample_features(o, ctx)
+            result = self._dynamics(objs, ctx, failures)
+            if result is not None:
+                chosen, changed = result
+                reassigned = self._relabel(objs, changed, ctx)
+                return build_scene(self, tree=tree, objs=objs, chosen=chosen, ctx=ctx, seed=seed, index=index,
+                                   attempts=attempt, reassigned=reassigned)
+        raise self._exhausted(failures, seed, index)
+
+    def _exhausted(self, failures, seed, index):
+        if not failures:
+            return SampleError(f"scene {index} (seed {seed}): no attempt succeeded")
+        key, (n, span, why) = max(failures.items(), key=lambda kv: kv[1][0])
+        from ..span import Span
+        file, line, col = _split_span(span)
+        sp = Span(file=file, line=line, col=col, end_line=line, end_col=col + 1) if file else None
+        return SampleError(f"scene {index} (seed {seed}): {key} failed in {n} of {self.max_attempts} attempts "
+                           f"({why})", sp)
+
+    # ---- dynamic model, roles, constraints ---------------------------------------------------------
+    def _dynamics(self, objs, ctx, failures):
+        draw = ctx.draw
+        objects = [o for o in objs if o.is_object]
+        feasible, rel_ok = self._feasible(objects)
+        if not feasible:
+            self._fail(failures, "choosing a dynamic model", None,
+                       f"{len(objects)} object(s): no dynamic model has enough objects")
+            return None
+        model = feasible[min(len(feasible) - 1, int(draw() * len(feasible)))]
+        variants: list[str] = []
+        blocks = self._choose_variants(model.block, draw, variants)
+        rels = rel_ok[model.name]
+        cum, total = _cumulate([r.weight for r in rels])
+        relation = rels[_pick(cum, total, draw())]
+        roles = self._assign(model.block.roles + relation.roles, objects, draw)
+        blocks += self._choose_variants(relation, draw, variants)
+        active = self._with_whens(blocks, relation.name, set(variants))
+        ctx.roles = roles
+        ctx.memo = {}
+        lets = {}
+        for b in active:
+            for name, fn in b.lets:
+                lets[name] = fn
+        ctx.lets = lets
+        constraints = [c for b in active for c in b.constraints]
+        changed: set = set()
+        for _ in range(MAX_PASSES):
+            clean = True
+            for c in constraints:
+                vals = [op.fn(ctx) for op in c.ops]
+                if holds(c.kind, vals, [op.fixed for op in c.ops], c.params):
+                    continue
+                clean = False
+                why = self._apply(c, vals, ctx, changed)
+                if why is not None:
+                    self._fail(failures, f"{c.kind} of {model.name}", c.span, why)
+                    return None
+            if clean:
+                break
+        else:
+            for c in constraints:
+                if not holds(c.kind, [op.fn(ctx) for op in c.ops], [op.fixed for op in c.ops], c.params):
+                    self._fail(failures, f"{c.kind} of {model.name}", c.span,
+                               "constraints kept undoing each other")
+                    return None
+        why = self._place(objects, set(roles.values()), ctx, changed)
+        if why is not None:
+            self._fail(failures, f"placing the objects of {model.name}", model.span, why)
+            return None
+        chosen = {"model": model, "variants": variants, "relation": relation.name, "roles": roles,
+                  "constraints": constraints}
+        return chosen, changed
+
+    def _feasible(self, objects):
+        """The models (and their relations) that this scene's objects can cast; cached by the mix of
+        object kinds, which is all it depends on."""
+        key = tuple(sorted(o.symbol for o in objects))
+        hit = self._feasible_cache.get(key)
+        if hit is None:
+            models, rels = [], {}
+            for m in self.models:
+                if self._assign(m.block.roles, objects, None, dry=True) is None:
+                    continue
+                models.append(m)
+                rels[m.name] = [r for r in m.relations
+                                if self._assign(m.block.roles + r.roles, objects, None, dry=True) is not None]
+            hit = self._feasible_cache[key] = (models, rels)
+        return hit
+
+    @staticmethod
+    def _fail(failures, key, span, why):
+        n = failures.get(key, (0, span, why))[0]
+        failures[key] = (n + 1, span, why)
+
+    def _choose_variants(self, block, draw, names):
+        out = [block]
+        if block.variants:
+            v = block.variants[_pick(block.vcum, block.vtotal, draw())]
+            names.append(v.name)
+            out += self._choose_variants(v, draw, names)
+        return out
+
+    def _with_whens(self, blocks, relation, variants):
+        out = []
+        for b in blocks:
+            out.append(b)
+            for w in b.whens:
+                if all(self._cond(c, relation, variants) for c in w.conds):
+                    out += self._with_whens([w], relation, variants)
+        return out
+
+    @staticmethod
+    def _cond(c, relation, variants):
+        hit = relation == c["value"] if c["key"] == "relation" else c["value"] in variants
+        return hit != c["negate"]
+
+    def _assign(self, roles, objects, draw, dry=False):
+        """Distinct objects for the roles, drawn at random; None if the scene has too few."""
+        out = {}
+        used = set()
+        order = sorted(roles, key=lambda r: len(self.pools.get(r["pool"], ())))
+        for r in order:
+            pool = self.pools.get(r["pool"], set())
+            cands = [o for o in objects if o.symbol in pool and o.id not in used]
+            if not cands:
+                return None
+            o = cands[0] if dry else cands[min(len(cands) - 1, int(draw() * len(cands)))]
+            used.add(o.id)
+            out[r["name"]] = o
+        return out
+
+
+def _split_span(s):
+    if not s:
+        return None, 0, 0
+    parts = s.rsplit(":", 2)
+    try:
+        return parts[0], int(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        return None, 0, 0
+
+
+def sample(program: Program, *, seed: int, index: int, source: str | None = None) -> dict:
+    """Scene ``index`` of ``seed`` (see :class:`Sampler` to sample many)."""
+    return Sampler(program, source=source).sample(seed=seed, index=index)

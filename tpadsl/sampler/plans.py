@@ -1,0 +1,123 @@
+"""Plans: the IR prepared for fast sampling (labels, features, nodes, constraints, blocks, models)."""
+
+from __future__ import annotations
+
+
+
+from ..closures import build, build_region
+from ..exprir import walk
+from ..functions import v_normalize
+from .draws import _cumulate
+
+
+# ---- plans: the IR prepared for fast sampling ---------------------------------------------------
+class _Label:
+    __slots__ = ("name", "value", "region", "span")
+
+    def __init__(self, lab):
+        self.name = lab["name"]
+        self.value = build(lab["expr"], memo=False)
+        self.region = build_region(lab["expr"])
+        if not any(n["k"] in ("feat", "ref", "let") for n in walk(lab["expr"])):
+            fixed = self.region(None)  # the support reads nothing from the scene: compute it once
+            self.region = lambda ctx: fixed
+        self.span = lab["span"]
+
+
+class _Feature:
+    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain")
+
+    def __init__(self, f):
+        self.key, self.attr, self.name, self.type, self.given = f["key"], f["attr"], f["name"], f["type"], f["given"]
+        self.is_dir, self.is_int = f["type"] == "dir", f["type"] == "int"
+        self.plain = not (self.is_dir or self.is_int)
+        labels = [_Label(lab) for lab in f["labels"]]
+        self.cases = {}
+        for k, idxs in f["cases"].items():
+            labs = [labels[i] for i in idxs]
+            cum, total = _cumulate([f["labels"][i]["weight"] for i in idxs])
+            self.cases[k] = (labs, cum, total)
+
+    def case(self, obj):
+        if self.given is None:
+            return self.cases["*"]
+        c = self.cases.get(obj.labels[self.given])
+        return c if c is not None else self.cases["*"]
+
+    def finish(self, v):
+        if self.is_dir:
+            return v_normalize(v)
+        if self.is_int:
+            return float(round(v))
+        return v
+
+
+class _NodePlan:
+    def __init__(self, n):
+        self.name = n["name"]
+        self.static = n["static"]
+        self.tags = n["tags"]
+        self.binds = n["binds"]
+        self.features = [_Feature(f) for f in n["features"]]
+        self.by_key = {f.key: f for f in self.features}
+        self.attrs = list(n["attributes"])
+        self.frozen = {n["binds"][b] for b in ("velocity_value", "velocity_direction") if b in n["binds"]} \
+            if n["static"] else set()
+        self.pos_key = n["binds"].get("position")
+        self.size_key = n["binds"].get("size")
+
+
+class Obj:
+    """One node instance of a scene's parse tree."""
+
+    __slots__ = ("id", "symbol", "plan", "values", "labels", "is_object")
+
+    def __init__(self, oid, plan: _NodePlan):
+        self.id, self.symbol, self.plan = oid, plan.name, plan
+        self.values: dict = {}
+        self.labels: dict = {}
+        self.is_object = plan.pos_key is not None and plan.size_key is not None
+
+
+class _Op:
+    __slots__ = ("fixed", "fn", "text", "role", "key", "comp", "const")
+
+    def __init__(self, o):
+        e = o["expr"]
+        self.fixed, self.fn, self.text = o["fixed"], build(e), o["text"]
+        self.const = e["k"] in ("num", "str")
+        target = e["a"] if e["k"] == "comp" else e
+        self.role = target.get("role") if target["k"] == "ref" and not o["fixed"] else None
+        self.key = target.get("f") if self.role else None
+        self.comp = e["i"] if e["k"] == "comp" and self.role else None
+
+
+class _Constraint:
+    __slots__ = ("kind", "span", "ops", "params", "model", "ir")
+
+    def __init__(self, c, model):
+        self.kind, self.span, self.params, self.model, self.ir = c["kind"], c["span"], c["params"], model, c
+        self.ops = [_Op(o) for o in c["operands"]]
+
+
+class _Block:
+    def __init__(self, b, model):
+        self.name, self.weight = b["name"], b["weight"]
+        self.conds = b["conds"]
+        self.roles = b["roles"]
+        self.lets = [(l["name"], build(l["expr"])) for l in b["lets"]]
+        self.constraints = [_Constraint(c, model) for c in b["constraints"]]
+        self.variants = [_Block(v, model) for v in b["variants"]]
+        self.vcum, self.vtotal = _cumulate([v.weight for v in self.variants])
+        self.whens = [_Block(w, model) for w in b["whens"]]
+
+
+class _Model:
+    def __init__(self, name, dm):
+        self.name = name
+        self.span = dm["span"]
+        self.block = _Block(dm["block"], name)
+        self.relations = [_Block(r, name) for r in dm["relations"]]
+        if not any(r.name == "none" for r in self.relations):
+            self.relations.append(_Block({"name": "none", "weight": 1.0, "conds": [], "roles": [], "lets": [],
+                                          "constraints": [], "variants": [], "whens": []}, name))
