@@ -47,3 +47,4 @@ def test_readme_python_example_runs(code, monkeypatch):
     # the comment says scenes[7] == scene: same seed and index, same bytes
     assert dumps(env["scenes"][7]) == dumps(env["scene"])
     assert env["scene"]["seed"] == 0 and env["scene"]["index"] == 7
+    assert "Scene.from_json" in called and dumps(env["typed"].to_json()) == dumps(env["scene"])

@@ -83,6 +83,11 @@ def make_scene(base, objects, *, light=3.0, texture="checker", boundary="floor",
                             material=o.get("material", "rigid"))
         obj["velocity"] = list(o.get("velocity", [0.0, 0.0, 0.0]))
         s["objects"].append(obj)
+    ids = {o["id"] for o in s["objects"]}   # the dynamic model may name only objects that remain
+    dyn = s["dynamic"]
+    dyn["roles"] = {r: i for r, i in dyn["roles"].items() if i in ids}
+    dyn["constraints"] = [c for c in dyn["constraints"]
+                          if all(op.get("ref", {"object": None})["object"] in ids | {None} for op in c["operands"])]
     return s
 
 

@@ -28,6 +28,7 @@ from .errors import (BackendError, BackendNotFoundError, BackendUnavailableError
                      TpaError, did_you_mean)
 
 if TYPE_CHECKING:
+    from .scene import Scene
     from .simresult import SimResult, SimResultWriter
 
 ENTRY_POINT_GROUP = "tpadsl.backends"
@@ -49,12 +50,37 @@ def device_type(device: str) -> str:
     return kind
 
 
+FEATURE_SITES = ("object", "target", "collision", "environment", "render")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FeatureUse:
+    """A feature a backend reads from scenes (declared in :attr:`Backend.features`).
+
+    ``on``: which nodes carry it, one of :data:`FEATURE_SITES` ("object" is every object,
+    "target"/"collision" one pool, "environment"/"render" the node of that tag); ``keys``:
+    ``"Attribute.feature"`` names or ``"bind:NAME"`` for a bind, any one of which serves;
+    ``needed``: a scene without it cannot run (else the backend uses a default).
+    """
+
+    on: str
+    keys: tuple[str, ...]
+    needed: bool = False
+    why: str = ""
+
+    def __post_init__(self):
+        if self.on not in FEATURE_SITES or not self.keys:
+            raise ValueError(f"FeatureUse(on={self.on!r}, keys={self.keys!r}): on is one of {FEATURE_SITES}")
+
+
 class Backend(abc.ABC):
     """Base of every backend. Subclasses set the class attributes and do no work at import.
 
     ``capabilities`` names what the backend can do (``"ipc"``, ``"mpm"``, ``"cpu"``,
     ``"cuda"``, ``"rgb"``, ``"depth"``, ...); ``requires`` lists import names checked before
-    instantiation, with ``install_names`` mapping an import name to what to ``pip install``.
+    instantiation, with ``install_names`` mapping an import name to what to ``pip install``;
+    ``features`` declares the scene features it reads (:class:`FeatureUse`), so that
+    ``tpadsl check --backend NAME`` can tell a grammar that lacks one.
     Options given to :func:`load_backend` are the constructor's keyword arguments.
     """
 
@@ -64,6 +90,7 @@ class Backend(abc.ABC):
     capabilities: ClassVar[frozenset[str]] = frozenset()
     requires: ClassVar[tuple[str, ...]] = ()
     install_names: ClassVar[Mapping[str, str]] = MappingProxyType({})
+    features: ClassVar[tuple[FeatureUse, ...]] = ()
 
     def prepare(self, *, cache_dir: Path, device: str) -> None:
         """Do expensive one-time setup (import heavy modules, compile kernels, load assets)."""
@@ -93,14 +120,15 @@ class Simulator(Backend):
     family: ClassVar[str] = ""
 
     @abc.abstractmethod
-    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str) -> SimResult:
-        """Simulate a scene (the dict of a ``tpadsl sample`` scene file).
+    def run(self, scene: Scene, *, out_dir: Path, device: str) -> SimResult:
+        """Simulate a scene (a :class:`~tpadsl.scene.Scene`; during the move from dicts a scene
+        dict may also come: :func:`tpadsl.scene.as_scene` / :func:`~tpadsl.scene.scene_dict`).
 
         Writes the result to ``result_dir(out_dir)`` (``<out_dir>/sim``) and returns it
         opened. Raises :class:`SimulationFailed` when the simulation diverges.
         """
 
-    def open_result(self, scene: Mapping[str, Any], *, out_dir: Path, device: str, fps: float,
+    def open_result(self, scene: Scene | Mapping[str, Any], *, out_dir: Path, device: str, fps: float,
                     parameters: Mapping[str, Any] | None = None,
                     overwrite: bool = False) -> SimResultWriter:
         """A :class:`~tpadsl.simresult.SimResultWriter` for ``<out_dir>/sim`` with provenance
@@ -130,7 +158,7 @@ class RenderJob:
     ``views`` cameras and ``resolution`` (width, height) px; ``name`` names it in messages."""
 
     name: str
-    scene: Mapping[str, Any]
+    scene: Scene
     sim: SimResult
     out_dir: Path
     views: int
@@ -147,7 +175,7 @@ class Renderer(Backend):
     kind = BackendKind.RENDERER
     passes: ClassVar[tuple[str, ...]] = ("rgb",)
 
-    def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
+    def fallback_result(self, scene: Scene, scene_dir: Path) -> SimResult:
         """A result to render when ``<scene_dir>/sim`` holds none (written there and returned
         opened). This base renderer has none and raises :class:`BackendError`."""
         raise BackendError(f"no simulation result in {Path(scene_dir) / 'sim'}; run `tpadsl simulate` "
@@ -169,10 +197,12 @@ class Renderer(Backend):
             yield job, res
 
     @abc.abstractmethod
-    def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
+    def render(self, scene: Scene, sim: SimResult, *, out_dir: Path, views: int,
                device: str, passes: Sequence[str] = ("rgb",),
                resolution: tuple[int, int] = (512, 512)) -> RenderResult:
-        """Render ``views`` camera views of every frame; ``resolution`` is (width, height) px."""
+        """Render ``views`` camera views of every frame of ``scene`` (a
+        :class:`~tpadsl.scene.Scene`, or during the move from dicts a scene dict);
+        ``resolution`` is (width, height) px."""
 
 
 # ---- discovery ----------------------------------------------------------------------------

@@ -45,6 +45,8 @@ def _add_grammar_commands(sub) -> None:
     k = sub.add_parser("check", help="check a .tpa grammar and report every error")
     k.add_argument("file")
     k.add_argument("-I", "--include", action="append", default=[], metavar="DIR")
+    k.add_argument("--backend", action="append", default=[], metavar="NAME",
+                   help="also check that the grammar has the features this backend (or simulator family) reads")
 
     s = sub.add_parser("sample", help="sample scenes from a grammar (.tpa) or IR (.json)")
     s.add_argument("grammar", nargs="?", help=".tpa or IR .json file (default: the TPA-Net grammar)")
@@ -139,7 +141,21 @@ def _cmd_check(args) -> int:
     print(f"{args.file}: ok: {len(ir['symbols'])} symbols, {len(ir['nodes'])} nodes, "
           f"{sum(len(n['features']) for n in ir['nodes'].values())} features, {len(ir['dynamics'])} dynamic models "
           f"({', '.join(ir['dynamics'])}); {prog.hash}")
-    return EXIT_OK
+    return _check_backends(args, ir) if args.backend else EXIT_OK
+
+
+def _check_backends(args, ir) -> int:
+    from .featurecheck import backend_classes, feature_gaps
+    needed = 0
+    for name in args.backend:
+        for cls in backend_classes(name):
+            gaps = feature_gaps(ir, cls)
+            needed += sum(g.use.needed for g in gaps)
+            for g in gaps:
+                print(f"{'error' if g.use.needed else 'note'}: {g.message()}", file=sys.stderr)
+            if not any(g.use.needed for g in gaps):
+                print(f"{args.file}: ok for backend {cls.name!r} ({len(cls.features)} features declared)")
+    return EXIT_INPUT if needed else EXIT_OK
 
 
 def _cmd_backends(args) -> int:

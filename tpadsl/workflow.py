@@ -21,7 +21,7 @@ from typing import Any, Iterable, Mapping, Sequence
 from .compiler import Program, compile_file
 from .errors import SampleError, SceneFormatError, TpaError
 from .sampler import MAX_ATTEMPTS, Sampler
-from .scene import dumps, read_scene, render_output, scene_filename, write_atomic
+from .scene import Scene, dumps, scene_filename, write_atomic
 
 log = logging.getLogger(__name__)
 
@@ -186,10 +186,11 @@ def describe_scene(scene_path, *, config, ir_path=None, include=()) -> tuple[dic
     """Captions of one scene file: (scene, captions, the program it was sampled from)."""
     from .captions import Captioner, caption_rng
     path = Path(scene_path)
-    scene = read_scene(path)
+    scene = Scene.from_file(path)
     prog = replay_program(scene, path, ir_path, include)
-    caps = Captioner(prog.ir, config=config).describe(scene, rng=caption_rng(scene))
-    return scene, caps, prog
+    doc = scene.to_json()        # captions read scene dicts until they move to Scene
+    caps = Captioner(prog.ir, config=config).describe(doc, rng=caption_rng(doc))
+    return doc, caps, prog
 
 
 # ---- replay --------------------------------------------------------------------------------
@@ -200,10 +201,9 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=(), em
     pass it to ``emit`` (default stdout), or with ``check`` compare it with the file. Returns 0,
     or 1 when ``check`` finds a difference."""
     scene_path = Path(scene_path)
-    scene = read_scene(scene_path)
-    prog = replay_program(scene, scene_path, ir_path, include)
-    sampler = Sampler(prog, source=scene["ir"]["source"])
-    again = dumps(sampler.sample(seed=scene["seed"], index=scene["index"]))
+    p = Scene.from_file(scene_path).provenance
+    prog = replay_program(p, scene_path, ir_path, include)
+    again = dumps(Sampler(prog, source=p.ir_source).sample(seed=p.seed, index=p.index))
     if check:
         same = again == scene_path.read_text(encoding="utf-8")
         (log.info if same else log.warning)("%s: %s", scene_path, "identical" if same else "DIFFERENT")
@@ -211,7 +211,7 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=(), em
     if output:
         out = Path(output)
         out.mkdir(parents=True, exist_ok=True)
-        write_atomic(out / scene_filename(scene["index"]), again)
+        write_atomic(out / scene_filename(p.index), again)
     else:
         (emit or sys.stdout.write)(again)
     return 0
@@ -219,10 +219,14 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=(), em
 
 def replay_program(scene, scene_path: Path, ir_path=None, include=()) -> Program:
     """The Program a scene file was sampled from: ``ir_path``, else the source the scene records,
-    else the ir.json beside it; the IR hash must match the scene's."""
-    want = scene["ir"]["hash"]
+    else the ir.json beside it; the IR hash must match the scene's. ``scene`` is a
+    :class:`~tpadsl.scene.Scene`, its :class:`~tpadsl.scene.Provenance` or a scene dict."""
+    if isinstance(scene, Scene):
+        scene = scene.provenance
+    want, source = (scene["ir"]["hash"], scene["ir"]["source"]) if isinstance(scene, dict) \
+        else (scene.ir_hash, scene.ir_source)
     tried = []
-    cands = [ir_path] if ir_path else [scene["ir"]["source"], str(Path(scene_path).parent / "ir.json")]
+    cands = [ir_path] if ir_path else [source, str(Path(scene_path).parent / "ir.json")]
     for c in cands:
         if not c or not Path(c).exists():
             tried.append(f"{c} (missing)")
@@ -254,8 +258,10 @@ def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Map
     sims: dict = {}
     try:
         for path in map(Path, paths):
-            scene = read_scene(path)
-            key = backend or scene["simulator"]
+            scene = Scene.from_file(path)
+            key = backend or scene.simulator
+            if key is None:
+                raise SceneFormatError(f"{path}: the scene names no simulator family; pass --backend")
             if key not in sims:
                 sim = load_backend(backend, **options) if backend else find_simulator(key, **options)
                 sim.prepare(cache_dir=cache_dir("sim"), device=device)
@@ -322,7 +328,7 @@ def render_scenes(renderer, path, *, views: int | None = None, resolution: tuple
         for scene_file, scene_dir, out_dir in jobs:
             started[out_dir] = time.perf_counter()
             try:
-                scene = read_scene(scene_file)
+                scene = Scene.from_file(scene_file)
                 sim_dir = scene_dir / "sim"
                 if (sim_dir / "result.json").is_file():
                     sim = SimResult.open(sim_dir)
@@ -330,10 +336,9 @@ def render_scenes(renderer, path, *, views: int | None = None, resolution: tuple
                     sim = renderer.fallback_result(scene, scene_dir)
                     log.info("%s: no simulation result; wrote a %s one to %s", scene_file,
                              sim.provenance.simulator, sim_dir)
-                want = render_output(scene)
-                size = resolution or (want.get("resolution", 256),) * 2
+                size = resolution or (scene.render.resolution or 256,) * 2
                 yield RenderJob(name=str(scene_file), scene=scene, sim=sim, out_dir=out_dir,
-                                views=views or want.get("views", 4), resolution=size)
+                                views=views or scene.render.views or 4, resolution=size)
             except TpaError as exc:
                 failed += 1
                 log.error("%s: %s", scene_file, exc)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..jsonfile import read_json
+from ..scene import SCENE_FORMAT, Scene
 from .errors import AssetError
 
 
@@ -122,6 +123,8 @@ def _prepare(args, cache, library) -> int:
     else:
         for f in _scene_files(args.inputs):
             scene = read_json(f, error=AssetError, what="scene file")
+            if isinstance(scene, dict) and scene.get("format") == SCENE_FORMAT:
+                scene = Scene.from_json(scene, source=str(f))    # else a bare {"objects": [...]} list
             t = time.perf_counter()
             out = prepare_scene(scene, kinds=kinds, cache=cache, library=library, quality=args.quality,
                                 spacing=args.spacing, resolution=args.resolution)

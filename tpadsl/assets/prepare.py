@@ -18,6 +18,7 @@ import numpy as np
 from . import normalize, particles as _particles, sdf as _sdf, tetra
 from .cache import ArtifactCache, artefact_key
 from .errors import AssetError
+from ..scene import Scene, SceneObject
 from .library import Library, ShapeSource, mesh_hash
 
 KINDS = ("surface", "tet", "particles", "sdf")
@@ -86,19 +87,39 @@ def _feat(node, attr, name, part="value"):
     return ((node or {}).get("attributes", {}).get(attr, {}).get(name) or {}).get(part)
 
 
-def scene_objects(scene: dict) -> list[ObjectSpec]:
-    """The :class:`ObjectSpec` of every object of a scene file (shape from the parse tree)."""
+def scene_objects(scene) -> list[ObjectSpec]:
+    """The :class:`ObjectSpec` of every object of a :class:`~tpadsl.scene.Scene` (or, until every
+    caller has moved to Scene, a scene dict; shape from the parse tree)."""
+    if isinstance(scene, Scene):
+        return [_spec_of(o) for o in scene.objects]
     if not isinstance(scene, dict) or not isinstance(scene.get("objects"), list):
         raise AssetError("not a scene: expected a dict with an 'objects' list")
     nodes = _tree_nodes(scene.get("tree"), {})
     return [object_spec(o, scene=scene, _nodes=nodes) for o in scene["objects"]]
 
 
-def object_spec(obj, *, scene: dict | None = None, _nodes=None) -> ObjectSpec:
-    """An :class:`ObjectSpec` from a scene's ``objects[]`` entry (with ``scene`` for its parse-tree
-    node), or from a plain dict ``{"shape", "size", "position", ["id", "density", "static"]}``."""
+def _spec_of(o: SceneObject) -> ObjectSpec:
+    if o.shape is None:
+        raise AssetError(f"object {o.id}: no shape found (a Shape.shape feature or a 'shape' bind)")
+    size = o.size
+    return ObjectSpec(id=o.id, shape=str(o.shape), size=tuple(float(x) for x in size),
+                      position=tuple(float(x) for x in o.position), static=o.static,
+                      density=float(o.value("Physics.density")) if o.value("Physics.density") is not None else None,
+                      size_label=o.bind_labels.get("size") or o.node.label("Shape.size"), material=o.material)
+
+
+def object_spec(obj, *, scene=None, _nodes=None) -> ObjectSpec:
+    """An :class:`ObjectSpec` from a :class:`~tpadsl.scene.SceneObject`, a scene's ``objects[]``
+    entry (with ``scene``, a Scene or scene dict, for its parse-tree node), or a plain dict
+    ``{"shape", "size", "position", ["id", "density", "static"]}``."""
     if isinstance(obj, ObjectSpec):
         return obj
+    if isinstance(obj, SceneObject):
+        return _spec_of(obj)
+    if isinstance(scene, Scene):
+        if isinstance(obj, dict) and obj.get("id") in {o.id for o in scene.objects}:
+            return _spec_of(scene.object(obj["id"]))
+        scene = scene.to_json()
     if not isinstance(obj, dict):
         raise AssetError(f"a scene object is a dict, got {type(obj).__name__}")
     binds = obj.get("binds", {})
@@ -212,13 +233,14 @@ def _canonical_particles(src, can, chash, spacing_c, method, cache):
 
 # ---- entry points ------------------------------------------------------------------------------
 
-def prepare_object(obj, *, kind: str, scene: dict | None = None, spacing: float | None = None,
+def prepare_object(obj, *, kind: str, scene=None, spacing: float | None = None,
                    density: float | None = None, quality=None, resolution: int = 64, padding: float = 0.1,
                    cache: ArtifactCache | None = None, library: Library | None = None,
                    method: str = "warp") -> Prepared:
     """Prepare one object's ``kind`` artefact ("surface", "tet", "particles" or "sdf"), placed.
 
-    ``obj``: a scene ``objects[]`` entry (with ``scene``), an :class:`ObjectSpec` or a plain dict.
+    ``obj``: a :class:`~tpadsl.scene.SceneObject`, a scene ``objects[]`` entry (with ``scene``),
+    an :class:`ObjectSpec` or a plain dict.
     ``spacing`` [m]: particle spacing (default: the largest placed extent / 32). ``density``
     [kg/m^3]: particle mass density (default: the object's ``Physics.density``, else 1000).
     ``quality``: a tet preset name or :class:`~.tetra.TetQuality` (default: the object's size
@@ -267,8 +289,9 @@ def default_kinds(spec: ObjectSpec, simulator: str | None) -> tuple[str, ...]:
     return ("surface",)
 
 
-def prepare_scene(scene: dict, *, kinds=None, **options) -> dict[str, dict[str, Prepared]]:
-    """Prepare every object of a scene: ``{object_id: {kind: Prepared}}``.
+def prepare_scene(scene, *, kinds=None, **options) -> dict[str, dict[str, Prepared]]:
+    """Prepare every object of a :class:`~tpadsl.scene.Scene` (or scene dict):
+    ``{object_id: {kind: Prepared}}``.
 
     ``kinds``: a sequence applied to every object, or None for :func:`default_kinds` of the
     scene's ``simulator``. Other keyword arguments go to :func:`prepare_object`.
@@ -277,6 +300,7 @@ def prepare_scene(scene: dict, *, kinds=None, **options) -> dict[str, dict[str, 
     options.setdefault("cache", ArtifactCache())
     out: dict[str, dict[str, Prepared]] = {}
     for spec in scene_objects(scene):
-        ks = tuple(kinds) if kinds is not None else default_kinds(spec, scene.get("simulator"))
+        family = scene.simulator if isinstance(scene, Scene) else scene.get("simulator")
+        ks = tuple(kinds) if kinds is not None else default_kinds(spec, family)
         out[spec.id] = {k: prepare_object(spec, kind=k, **options) for k in ks}
     return out

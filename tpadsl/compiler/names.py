@@ -7,8 +7,8 @@ import math
 from ..errors import TpaCycleError, TpaTypeError, TpaUnsatisfiableError
 from ..exprs import Scope, resolve
 from ..loader import lookup
+from ..scenetypes import DEFAULT_DOMAIN
 
-DEFAULT_DOMAIN = {"min": [-1.0, 0.0, -1.0], "max": [1.0, 2.0, 1.0]}   # [m], when a grammar gives none
 
 
 def resolve_constants(ctx):
@@ -62,7 +62,8 @@ def domain(ctx):
 
 
 def _default_domain() -> dict:
-    return {k: list(v) for k, v in DEFAULT_DOMAIN.items()}
+    """The domain of a grammar that declares none: :data:`tpadsl.scene.DEFAULT_DOMAIN`."""
+    return DEFAULT_DOMAIN.to_json()
 
 
 class _ConstScope(dict):

@@ -11,7 +11,7 @@ import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -126,8 +126,11 @@ class Provenance:
     created: str = field(default_factory=_utc_now)
 
 
-def hash_scene(scene: Mapping[str, Any]) -> str:
-    """SHA-256 (hex) of the scene's canonical JSON: sorted keys, compact separators, UTF-8."""
+def hash_scene(scene) -> str:
+    """SHA-256 (hex) of the scene's canonical JSON: sorted keys, compact separators, UTF-8.
+    ``scene`` is a :class:`~tpadsl.scene.Scene` or its dict (same hash)."""
+    if hasattr(scene, "to_json"):
+        scene = scene.to_json()
     text = json.dumps(scene, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 

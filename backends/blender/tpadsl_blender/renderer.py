@@ -25,7 +25,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from tpadsl.backends import RenderResult, Renderer
+from tpadsl.backends import FeatureUse, RenderResult, Renderer
 from tpadsl.simresult import ObjectKind, SimResult, hash_scene
 
 from . import __version__
@@ -92,6 +92,16 @@ class RendererBlender(Renderer):
     requires = ("bpy", "OpenEXR", "av")
     install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
     passes = PASSES
+    features = (   # what plan.scene_looks reads
+        FeatureUse(on="object", keys=("bind:position",), needed=True, why="centre [m]"),
+        FeatureUse(on="object", keys=("bind:size",), needed=True, why="extent [m]"),
+        *(FeatureUse(on="object", keys=(k,)) for k in (
+            "Shape.shape", "Appearance.color", "Appearance.finish", "bind:material")),
+        *(FeatureUse(on="render", keys=(k,)) for k in (
+            "Background.light", "Background.texture", "Camera.camera", "Camera.viewpoint")),
+        *(FeatureUse(on="environment", keys=(k,)) for k in (
+            "Boundary.boundary", "Temporal.fps")),
+    )
 
     def __init__(self, *, engine: str | None = None, samples: int | None = None,
                  denoise: bool = True,
@@ -159,6 +169,8 @@ class RendererBlender(Renderer):
         """Render ``views`` views of every planned frame into ``out_dir`` (created whole at
         the end; an existing one is replaced only with ``overwrite=True``). Raises
         :class:`RenderFailed` when Blender crashes, errs or times out."""
+        from tpadsl.scene import scene_dict
+        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         self.check_device(device)
         out_dir = Path(out_dir)
         if out_dir.exists() and not self.overwrite:
@@ -264,7 +276,9 @@ class RendererBlender(Renderer):
     def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
         """A kinematic result (ballistic rigid motion, no contacts; see
         :mod:`tpadsl_blender.kinematic`) written to ``<scene_dir>/sim``."""
+        from tpadsl.scene import scene_dict
         from .kinematic import write_kinematic_result
+        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         f = self.settings.frames
         n = max(f) + 1 if f and not isinstance(f, slice) else None
         return write_kinematic_result(scene, scene_dir, n_frames=n)

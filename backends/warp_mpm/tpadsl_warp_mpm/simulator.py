@@ -13,7 +13,7 @@ from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
-from tpadsl.backends import BackendError, SimulationFailed, Simulator
+from tpadsl.backends import BackendError, FeatureUse, SimulationFailed, Simulator
 
 from . import __version__
 
@@ -42,6 +42,18 @@ class SimulatorWarpMpm(Simulator):
                                                          "fracture"})
     requires: ClassVar[tuple[str, ...]] = ("warp",)
     install_names: ClassVar[Mapping[str, str]] = {"warp": "warp-lang"}
+    features: ClassVar[tuple[FeatureUse, ...]] = (   # what scene.read_scene reads
+        FeatureUse(on="object", keys=("bind:position",), needed=True, why="centre [m]"),
+        FeatureUse(on="object", keys=("bind:size",), needed=True, why="extent [m]"),
+        FeatureUse(on="target", keys=("bind:material", "Physics.material"), needed=True,
+                   why="the MPM material of a moving object"),
+        FeatureUse(on="object", keys=("Shape.shape",), why="cube"),
+        *(FeatureUse(on="target", keys=(f"Physics.{k}",), why="the material's")
+          for k in ("youngs_modulus", "poisson_ratio", "density", "friction")),
+        *(FeatureUse(on="environment", keys=(k,)) for k in (
+            "Boundary.boundary", "Boundary.condition", "Boundary.friction", "ExternalForce.force_value",
+            "Temporal.total_frames", "Temporal.fps")),
+    )
 
     def __init__(self, *, resolution: int = 64, ppc: int = 2, cfl: float = 0.4,
                  wave_cfl: float = 0.4, duration: float | None = None, surfaces: bool = True,
@@ -137,6 +149,8 @@ class SimulatorWarpMpm(Simulator):
 
     # ---- running ----
     def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
+        from tpadsl.scene import scene_dict
+        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         from .output import FrameWriter
         from .solver import init_warp
 
