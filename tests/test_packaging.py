@@ -1,0 +1,55 @@
+"""Packaging: one Python range for every distribution, extras that carry the pins, and an
+environment that matches them."""
+
+from __future__ import annotations
+
+import sys
+import tomllib
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+from packaging.requirements import Requirement
+from packaging.specifiers import SpecifierSet
+
+ROOT = Path(__file__).resolve().parents[1]
+PYPROJECTS = [ROOT / "pyproject.toml", *sorted(ROOT.glob("backends/*/pyproject.toml"))]
+CORE = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+EXTRAS = CORE["optional-dependencies"]
+
+
+def test_one_python_range_for_every_distribution():
+    ranges = {p.relative_to(ROOT).as_posix(): tomllib.loads(p.read_text())["project"]["requires-python"]
+              for p in PYPROJECTS}
+    assert len(set(ranges.values())) == 1, ranges
+    here = f"{sys.version_info.major}.{sys.version_info.minor}"
+    assert here in SpecifierSet(next(iter(ranges.values()))), f"tests run on {here}, outside {ranges}"
+
+
+def test_the_documented_extras_exist():
+    assert {"captions", "assets", "mpm", "render", "test", "all"} <= set(EXTRAS)
+    every = {Requirement(r).name for name in ("captions", "assets", "mpm", "render", "test") for r in EXTRAS[name]}
+    assert EXTRAS["all"] == ["tpadsl[captions,assets,mpm,render,test]"] and every
+
+
+def test_hooks_carry_no_pins_pip_could_install():
+    """The setup hooks keep only what pip cannot do: their pip lines name no extra's package."""
+    names = {Requirement(r).name for reqs in EXTRAS.values() for r in reqs if not r.startswith("tpadsl")}
+    for hook in sorted((ROOT / "scripts" / "setup.d").glob("*.sh")):
+        pip_lines = [ln for ln in hook.read_text().splitlines() if "pip install" in ln and not ln.lstrip().startswith("#")]
+        for ln in pip_lines:
+            assert not any(f" {n}==" in ln or f'"{n}==' in ln for n in names), f"{hook.name}: {ln.strip()}"
+
+
+@pytest.mark.parametrize("extra", ["captions", "assets", "mpm", "render", "test"])
+def test_installed_versions_match_the_extras(extra):
+    """The environment the tests run in is the one the extras describe (missing ones skip)."""
+    wrong = []
+    for r in map(Requirement, EXTRAS[extra]):
+        try:
+            have = metadata.version(r.name)
+        except metadata.PackageNotFoundError:
+            continue
+        if not r.specifier.contains(have.split("+")[0], prereleases=True):
+            wrong.append(f"{r} (installed {have})")
+    assert not wrong, wrong
