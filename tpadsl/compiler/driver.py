@@ -11,6 +11,7 @@ from . import lexicon, names, nodes, productions, simulators
 from .context import Context
 from .dynamics import compile_dynamics
 from .program import IR_VERSION, Program, ir_hash
+from .sources import canonical_names, rename_files
 
 
 def compile_file(path, *, search_path=None) -> Program:
@@ -52,6 +53,7 @@ def _compile(defs: Definitions, sink: ErrorSink) -> Program:
         sink.raise_if_any()
     except TpaError as e:
         raise _with_sources(e, defs.sources)
+    ir = rename_files(ir, canonical_names(list(defs.files)))   # the same hash by any import route
     ir["hash"] = ir_hash(ir)
     return Program(ir=ir, hash=ir["hash"], sources=dict(defs.sources))
 

@@ -4,6 +4,9 @@ variants, relation and roles, and the attempt loop (see :mod:`tpadsl.sampler`)."
 from __future__ import annotations
 
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 from ..compiler import Program
@@ -11,7 +14,7 @@ from ..constraints import holds
 from ..errors import SampleError
 from .. import regions as R
 from .draws import _Ctx, _Uniform, _cumulate, _pick
-from .plans import (Obj, _Feature, _Model, _NodePlan)
+from .plans import Obj, _Feature, _Model, _NodePlan
 from .record import build_scene
 from .solve import ConstraintSolver
 
@@ -137,9 +140,24 @@ class Sampler(ConstraintSolver):
         key, (n, span, why) = max(failures.items(), key=lambda kv: kv[1][0])
         from ..span import Span
         file, line, col = _split_span(span)
-        sp = Span(file=file, line=line, col=col, end_line=line, end_col=col + 1) if file else None
+        sp = Span(file=self._where(file), line=line, col=col, end_line=line, end_col=col + 1) if file else None
         return SampleError(f"scene {index} (seed {seed}): {key} failed in {n} of {self.max_attempts} attempts "
                            f"({why})", sp)
+
+    def _where(self, name: str) -> str:
+        """A file name of the IR (canonical: see :mod:`tpadsl.compiler.sources`) as a path the user
+        can open: found from the grammar path this sampler was given, when that path ends in the
+        IR's top file name."""
+        top = (self.ir.get("sources") or [None])[0]
+        if not (self.source and top and not Path(name).is_absolute()):
+            return name
+        src = Path(self.source).resolve()
+        parts = Path(top).parts
+        if src.parts[-len(parts):] != parts:
+            return name
+        path = Path(*src.parts[:-len(parts)]) / name
+        rel = os.path.relpath(path)
+        return rel if not rel.startswith("..") else str(path)
 
     # ---- dynamic model, roles, constraints ---------------------------------------------------------
     def _dynamics(self, objs, ctx, failures):
