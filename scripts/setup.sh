@@ -69,10 +69,11 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ] || ! installed; then
   for b in "${backends[@]}"; do
     pipq -e "$b"
   done
+  .venv/bin/python -c "import tpadsl, lark, numpy, jsonschema" \
+    || { echo "setup failed: tpadsl did not install" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi
 export VENV="$ROOT/.venv" ROOT
 for hook in scripts/setup.d/*.sh; do
   [ -f "$hook" ] && bash "$hook"
 done
-.venv/bin/python -c "import tpadsl, lark, numpy, jsonschema" || { echo "setup failed: tpadsl did not install" >&2; exit 1; }

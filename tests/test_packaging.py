@@ -53,3 +53,17 @@ def test_installed_versions_match_the_extras(extra):
         if not r.specifier.contains(have.split("+")[0], prereleases=True):
             wrong.append(f"{r} (installed {have})")
     assert not wrong, wrong
+
+
+def test_blender_worker_interpreter_is_configurable(monkeypatch, tmp_path):
+    pytest.importorskip("tpadsl_blender")
+    from tpadsl_blender import renderer
+    monkeypatch.delenv("TPADSL_BLENDER_PYTHON", raising=False)
+    sibling = Path(sys.prefix + "-blender") / "bin" / "python"
+    assert renderer.blender_python() == (str(sibling) if sibling.is_file() else None)
+    monkeypatch.setenv("TPADSL_BLENDER_PYTHON", str(tmp_path / "python"))
+    assert renderer.blender_python() == str(tmp_path / "python")
+    import tpadsl
+    path = renderer._worker_pythonpath().split(":")
+    assert str(Path(tpadsl.__file__).resolve().parents[1]) in path
+    assert str(Path(renderer.__file__).resolve().parents[1]) in path

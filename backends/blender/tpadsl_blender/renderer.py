@@ -76,6 +76,25 @@ def encode_mp4(pngs: Sequence[Path], path: Path, fps: float, *, crf: int = 18) -
                 out.mux(packet)
 
 
+def blender_python() -> str | None:
+    """The interpreter that runs the Blender worker when it is not this one: ``$TPADSL_BLENDER_PYTHON``,
+    else the venv ``scripts/setup.sh`` makes beside this one with ``TPADSL_BLENDER_VENV=1``
+    (``<prefix>-blender``, e.g. ``.venv-blender``), else None (bpy runs under this interpreter)."""
+    env = os.environ.get("TPADSL_BLENDER_PYTHON")
+    if env:
+        return env
+    sibling = Path(sys.prefix + "-blender") / "bin" / "python"
+    return str(sibling) if sibling.is_file() else None
+
+
+def _worker_pythonpath() -> str:
+    """tpadsl and tpadsl_blender importable in a separate interpreter (it needs numpy, jsonschema,
+    bpy and OpenEXR of its own)."""
+    import tpadsl
+    dirs = [str(Path(tpadsl.__file__).resolve().parents[1]), str(Path(__file__).resolve().parents[1])]
+    return os.pathsep.join(dirs + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+
+
 class RendererBlender(Renderer):
     """Blender (``bpy``) renderer: Cycles with denoising by default, Workbench / EEVEE previews.
 
@@ -89,7 +108,8 @@ class RendererBlender(Renderer):
     name = "blender"
     version = __version__
     capabilities = frozenset({"cpu", "cuda", *PASSES})
-    requires = ("bpy", "OpenEXR", "av")
+    # bpy and OpenEXR are the worker's: checked here unless it runs in its own interpreter
+    requires = ("av",) if blender_python() else ("bpy", "OpenEXR", "av")
     install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
     passes = PASSES
     features = (   # what plan.scene_looks reads
@@ -200,8 +220,11 @@ class RendererBlender(Renderer):
         job_file = work / "job.json"
         job_file.write_text(json.dumps(job), encoding="utf-8")
         log = work / "blender.log"
-        cmd = [sys.executable, "-m", "tpadsl_blender.worker", str(job_file)]
+        python = blender_python()
+        cmd = [python or sys.executable, "-m", "tpadsl_blender.worker", str(job_file)]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        if python:
+            env["PYTHONPATH"] = _worker_pythonpath()
         t0 = time.perf_counter()
         with open(log, "wb") as fh:
             try:
