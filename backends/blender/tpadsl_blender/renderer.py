@@ -233,6 +233,11 @@ class RendererBlender(Renderer):
             except subprocess.TimeoutExpired:
                 raise RenderFailed(f"Blender timed out after {self.settings.timeout_s:.0f} s "
                                    f"rendering {job['sim_dir']}") from None
+            except OSError as exc:     # the configured interpreter is missing or not executable
+                from tpadsl.backends import BackendUnavailableError
+                raise BackendUnavailableError(
+                    f"backend unavailable: cannot start the Blender interpreter {cmd[0]}: {exc.strerror} "
+                    "(TPADSL_BLENDER_PYTHON, or the venv made with TPADSL_BLENDER_VENV=1 scripts/setup.sh)") from None
         tail = log.read_text(encoding="utf-8", errors="replace")[-3000:]
         if proc.returncode != 0:
             raise RenderFailed(f"Blender worker exited with status {proc.returncode} rendering "
