@@ -38,22 +38,42 @@ class TpaError(Exception):
         text = None
         if span:
             text = (sources or {}).get(span.file, self.sources.get(span.file))
-        if span and text is None and span.file and not span.file.startswith("<"):
-            try:
-                with open(span.file, encoding="utf-8") as fh:
-                    text = fh.read()
-            except OSError:
-                text = None
+        if span and text is None and span.file and span.file.endswith(".tpa"):
+            text = _read_source(span.file)   # only .tpa sources are ever quoted
         if span and text is not None and span.line >= 1:
             src_lines = text.splitlines()
             if span.line <= len(src_lines):
-                src = src_lines[span.line - 1]
+                src, col = _excerpt(src_lines[span.line - 1], span.col)
                 lines.append(f"    {src}")
                 width = 1
                 if span.end_line == span.line and span.end_col > span.col:
                     width = span.end_col - span.col
-                lines.append("    " + " " * (span.col - 1) + "^" + "~" * (width - 1))
+                width = max(1, min(width, len(src) - col + 1))
+                lines.append("    " + " " * (col - 1) + "^" + "~" * (width - 1))
         return "\n".join(lines)
+
+
+QUOTE_WIDTH = 1000
+"""Characters of a source line quoted around an error's column (a 50 MB line is not echoed)."""
+
+
+def _excerpt(line: str, col: int) -> tuple[str, int]:
+    """At most QUOTE_WIDTH characters of ``line`` around column ``col`` (1-based), and the column in it."""
+    if len(line) <= QUOTE_WIDTH:
+        return line, col
+    start = max(0, min(col - 1 - QUOTE_WIDTH // 2, len(line) - QUOTE_WIDTH))
+    piece = line[start:start + QUOTE_WIDTH]
+    return ("..." if start else "") + piece + ("..." if start + QUOTE_WIDTH < len(line) else ""), \
+        col - start + (3 if start else 0)
+
+
+def _read_source(path: str) -> str | None:
+    from .files import read_text
+    from .limits import MAX_SOURCE_BYTES
+    try:
+        return read_text(path, limit=MAX_SOURCE_BYTES, what="grammar file")
+    except TpaError:
+        return None
 
 
 class TpaSyntaxError(TpaError):

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 from . import ast
-from .errors import ErrorSink, TpaCycleError, TpaImportError, TpaNameError, did_you_mean
+from .confine import Roots, env_search_path, packaged_grammars
+from .errors import ErrorSink, TpaCycleError, TpaImportError, TpaNameError, TpaSyntaxError, did_you_mean
+from .files import read_text
+from .limits import MAX_IMPORT_DEPTH, MAX_IMPORTED_FILES, MAX_SOURCE_BYTES
 from .parse import parse
 
 
@@ -44,9 +46,7 @@ class Definitions:
 
 def default_search_path() -> list[Path]:
     """Directories searched for imports after the importing file's own directory."""
-    paths = [Path(p) for p in os.environ.get("TPADSL_PATH", "").split(os.pathsep) if p]
-    paths.append(Path(str(resources.files("tpadsl.grammar"))))
-    return paths
+    return env_search_path() + [packaged_grammars()]
 
 
 class Loader:
@@ -58,19 +58,31 @@ class Loader:
         self._loaded: set[tuple[Path, str]] = set()
         self._singletons: dict[str, tuple] = {}  # what -> (import depth, file, span)
         self._depth = 0  # 1 while in the top file, 2 in a file it imports, ...
+        self.roots: Roots | None = None  # where imports may resolve (set by the top file)
 
     # -- files -----------------------------------------------------------------------------------
     def load_file(self, path, *, display: str | None = None) -> None:
         p = Path(path)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise TpaImportError(f"cannot read {path}: {exc.strerror if isinstance(exc, OSError) else exc}")
-        self.load_text(text, filename=display or str(path), real_path=p.resolve())
+        text = read_text(p, limit=MAX_SOURCE_BYTES, what="grammar file", error=TpaImportError)
+        if self.roots is None:
+            self.roots = Roots.for_file(p, self.search_path)
+        self.load_text(text, filename=display or str(path), real_path=p.resolve(), quote=p.suffix == ".tpa")
 
-    def load_text(self, text: str, *, filename: str, real_path: Path | None = None, prefix: str = "") -> None:
-        self.defs.sources[filename] = text  # before parsing: a syntax error quotes it too
-        module = parse(text, filename=filename)
+    def load_text(self, text: str, *, filename: str, real_path: Path | None = None, prefix: str = "",
+                  quote: bool = True) -> None:
+        """Load source text; ``quote=False`` (a file that is not a .tpa source) keeps its text out of
+        every error message."""
+        if self.roots is None:
+            self.roots = Roots.of(Path.cwd(), *self.search_path)
+        if quote:
+            self.defs.sources[filename] = text  # before parsing: a syntax error quotes it too
+        try:
+            module = parse(text, filename=filename)
+        except TpaSyntaxError as e:
+            if quote:
+                raise
+            raise TpaSyntaxError("not a .tpa program (a syntax error; the file's content is not shown "
+                                 "because its name does not end in .tpa)", e.span) from None
         if filename not in self.defs.files:
             self.defs.files.append(filename)
         if real_path is not None:
@@ -84,10 +96,23 @@ class Loader:
                 self._loading.pop()
 
     def _resolve_import(self, imp: ast.Import, base_dir: Path) -> Path:
+        """The file an import names: the first candidate that exists inside the import roots."""
+        if not imp.path.endswith(".tpa"):
+            raise TpaImportError(f"cannot import '{imp.path}': imports name .tpa files", imp.span)
         cands = [base_dir / imp.path] + [d / imp.path for d in self.search_path]
+        outside = None
         for c in cands:
-            if c.is_file():
-                return c.resolve()
+            if not os.path.lexists(c):
+                continue
+            if not self.roots.contains(c):
+                outside = outside or c
+                continue
+            return c.resolve()
+        if outside is not None:
+            raise TpaImportError(f"cannot import '{imp.path}': {outside} is outside the import roots", imp.span,
+                                 hint="imports resolve in the importing file's directory tree, -I and "
+                                      "TPADSL_PATH directories and the packaged grammars: "
+                                      + self.roots.describe())
         raise TpaImportError(f"cannot find imported file '{imp.path}'", imp.span,
                              hint="searched " + ", ".join(str(c.parent) for c in cands[:4]))
 
@@ -104,11 +129,15 @@ class Loader:
         sub = prefix + (imp.alias + "." if imp.alias else "")
         if (target, sub) in self._loaded:
             return
+        if len(self._loading) >= MAX_IMPORT_DEPTH or len(self._loaded) >= MAX_IMPORTED_FILES:
+            self.sink.add(TpaImportError(f"too many imports: at most {MAX_IMPORT_DEPTH} nested and "
+                                         f"{MAX_IMPORTED_FILES} in all", imp.span))
+            return
         self._loaded.add((target, sub))
         try:
-            text = target.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            self.sink.add(TpaImportError(f"cannot read imported file '{imp.path}': {exc}", imp.span))
+            text = read_text(target, limit=MAX_SOURCE_BYTES, what="imported file", error=TpaImportError)
+        except TpaImportError as exc:
+            self.sink.add(TpaImportError(f"cannot import '{imp.path}': {exc.message}", imp.span))
             return
         display = os.path.relpath(target) if not os.path.relpath(target).startswith("..") else str(target)
         self.load_text(text, filename=display, real_path=target, prefix=sub)

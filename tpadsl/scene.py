@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from importlib import resources
 from pathlib import Path
 
 from . import __version__
 from .errors import SceneFormatError
+from .files import write_atomic  # noqa: F401 - re-exported: writers import it from here
 
 SCENE_FORMAT = "tpadsl.scene"
 SCENE_FORMAT_VERSION = 1
@@ -137,22 +136,6 @@ def scene_filename(index: int) -> str:
     return f"scene_{index:06d}.json"
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write a file so that readers never see half of it."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
 def load_schema() -> dict:
     return json.loads(resources.files("tpadsl.schemas").joinpath("scene.schema.json").read_text("utf-8"))
 
@@ -166,11 +149,21 @@ def validate(scene: dict, *, source: str = "<scene>") -> None:
     import jsonschema
     if _VALIDATOR is None:
         _VALIDATOR = jsonschema.Draft202012Validator(load_schema())
-    errs = sorted(_VALIDATOR.iter_errors(scene), key=lambda e: list(e.path))
+    try:
+        errs = sorted(_VALIDATOR.iter_errors(scene), key=lambda e: [str(p) for p in e.path])
+    except RecursionError:
+        raise SceneFormatError(f"{source}: invalid scene: nested too deeply") from None
     if errs:
         e = errs[0]
         where = "/".join(str(p) for p in e.path) or "(top)"
-        raise SceneFormatError(f"{source}: invalid scene at {where}: {e.message}")
+        raise SceneFormatError(f"{source}: invalid scene at {where}: {_short(e.message)}")
+    from .scene_limits import check_scene_bounds
+    check_scene_bounds(scene, source=source)
+
+
+def _short(message: str, width: int = 300) -> str:
+    """A schema message quotes the offending value: keep it short (a value may be megabytes)."""
+    return message if len(message) <= width else message[:width] + "..."
 
 
 def read_scene(path) -> dict:

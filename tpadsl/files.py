@@ -1,0 +1,166 @@
+"""Reading and writing files safely: regular files only, bounded reads, atomic writes that honour
+the umask, and temporaries that a killed process leaves behind recognised and removed.
+
+Every file tpadsl reads on a user's behalf (grammars, imports, IR and scene files) goes through
+:func:`read_text`: it opens without blocking (a FIFO never hangs), refuses anything that is not a
+regular file (devices, FIFOs, sockets, directories, ``/proc`` entries) and reads at most
+``limit`` bytes, so that ``/dev/zero`` cannot exhaust memory. Errors name the file and the reason,
+never its content; invalid UTF-8 is reported with ``file:line:col``.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import secrets
+import shutil
+import stat
+from pathlib import Path
+
+from .errors import TpaError
+
+# Pseudo file systems whose entries look like regular files (size 0) but are not documents.
+_PSEUDO_ROOTS = ("/proc", "/sys", "/dev")
+
+
+class FileReadError(TpaError):
+    """A file cannot be read: missing, not a regular file, too large, or not UTF-8 text."""
+
+
+def is_pseudo(path: Path) -> bool:
+    """Whether ``path`` (resolved) lies in /proc, /sys or /dev."""
+    s = str(path)
+    return any(s == r or s.startswith(r + "/") for r in _PSEUDO_ROOTS)
+
+
+def read_bytes(path, *, limit: int, what: str = "file", error=FileReadError) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; ``error`` otherwise."""
+    p = Path(path)
+    real = Path(os.path.realpath(p))
+    if is_pseudo(real):
+        raise error(f"cannot read {what} {p}: not a regular file ({real.parent} is a system directory)")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(p, flags)
+    except OSError as exc:
+        raise error(f"cannot read {what} {p}: {exc.strerror or exc}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"cannot read {what} {p}: not a regular file")
+        if st.st_size > limit:
+            raise error(f"cannot read {what} {p}: {st.st_size} bytes, more than the limit of {limit}")
+        chunks, total = [], 0
+        while True:
+            b = os.read(fd, min(1 << 20, limit + 1 - total))
+            if not b:
+                break
+            chunks.append(b)
+            total += len(b)
+            if total > limit:
+                raise error(f"cannot read {what} {p}: more than the limit of {limit} bytes")
+        return b"".join(chunks)
+    except OSError as exc:
+        raise error(f"cannot read {what} {p}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+
+
+def read_text(path, *, limit: int, what: str = "file", error=FileReadError) -> str:
+    """The UTF-8 text of a regular file of at most ``limit`` bytes (see :func:`read_bytes`)."""
+    data = read_bytes(path, limit=limit, what=what, error=error)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line, col = utf8_position(data, exc.start)
+        raise error(f"{path}:{line}:{col}: invalid UTF-8 (byte 0x{data[exc.start]:02x}); "
+                    f"{what}s are UTF-8 text") from None
+
+
+def utf8_position(data: bytes, offset: int) -> tuple[int, int]:
+    """1-based line and column (in characters) of byte ``offset``."""
+    line_start = data.rfind(b"\n", 0, offset) + 1
+    line = data.count(b"\n", 0, offset) + 1
+    col = len(data[line_start:offset].decode("utf-8", errors="replace")) + 1
+    return line, col
+
+
+# ---- writing ------------------------------------------------------------------------------------
+_TMP_RE = re.compile(r"^\..+\.(\d+)\.[0-9a-f]{8}\.tmp$")
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)   # the only portable way to read it; set straight back
+    os.umask(mask)
+    return mask
+
+
+def temporary_name(path: Path) -> Path:
+    """A hidden sibling of ``path`` that names the writing process (``.NAME.PID.RAND.tmp``)."""
+    return path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+
+
+def write_atomic(path, data: str | bytes, *, mode: int = 0o666) -> None:
+    """Write a file so that readers never see half of it; its mode is ``mode`` less the umask."""
+    path = Path(path)
+    tmp = temporary_name(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode & ~_umask())
+    try:
+        try:
+            view = memoryview(raw)
+            while view:
+                n = os.write(fd, view)
+                view = view[n:]
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this id exists (on this host)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_temporaries(directory, *, only_dead: bool = True, patterns=(_TMP_RE,)) -> list[Path]:
+    """Remove the temporaries of :func:`write_atomic` (and any other ``patterns`` whose first group is
+    a pid) left in ``directory`` by processes that no longer run (all of them if not ``only_dead``)."""
+    removed = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    for e in entries:
+        for pat in patterns:
+            m = pat.match(e.name)
+            if m and (not only_dead or not pid_alive(int(m.group(1)))):
+                try:
+                    if e.is_dir(follow_symlinks=False):
+                        shutil.rmtree(e.path, ignore_errors=True)
+                    else:
+                        os.unlink(e.path)
+                    removed.append(Path(e.path))
+                except OSError:
+                    pass
+                break
+    return removed
+
+
+ENV_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
+                        errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.ENOENT, errno.EMFILE})
+"""``errno`` values that mean the environment (disk, permissions, paths), not the program, failed."""
