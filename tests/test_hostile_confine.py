@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tpadsl.compile import compile_file, compile_source
+from tpadsl.compiler import compile_file, compile_source
 from tpadsl.errors import TpaError, TpaErrorGroup
 try:
     from tpadsl.limits import MAX_SOURCE_BYTES
@@ -92,7 +92,7 @@ def test_symlink_out_of_the_tree_is_refused(tmp_path):
 def test_fifo_import_does_not_hang(tmp_path):
     main = _importer(tmp_path, "pipe.tpa")
     os.mkfifo(main.parent / "pipe.tpa")
-    code = ("import sys; from tpadsl.compile import compile_file\n"
+    code = ("import sys; from tpadsl.compiler import compile_file\n"
             "try:\n compile_file(sys.argv[1])\nexcept Exception as e: print(type(e).__name__, e)\n")
     r = subprocess.run([sys.executable, "-c", code, str(main)], capture_output=True, text=True, timeout=60)
     assert "not a regular file" in r.stdout, r.stdout + r.stderr

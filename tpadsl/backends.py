@@ -17,53 +17,20 @@ import abc
 import enum
 import importlib.util
 import inspect
-import sys
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Iterator, Mapping, Sequence
 
-from .errors import TpaError, did_you_mean
+# The backend errors live with the others in tpadsl.errors; backends import them from here.
+from .errors import (BackendError, BackendNotFoundError, BackendUnavailableError, SimulationFailed,  # noqa: F401
+                     TpaError, did_you_mean)
 
 if TYPE_CHECKING:
     from .simresult import SimResult, SimResultWriter
 
 ENTRY_POINT_GROUP = "tpadsl.backends"
-
-
-# ---- errors -------------------------------------------------------------------------------
-
-
-class BackendError(TpaError):
-    """A backend cannot be found, loaded or run."""
-
-
-class BackendNotFoundError(BackendError):
-    """No installed backend has the requested name or family."""
-
-
-class BackendUnavailableError(BackendError):
-    """A backend is installed but cannot run here (missing dependency or device)."""
-
-
-class SimulationFailed(BackendError):
-    """A simulation ran but failed (divergence, inverted elements, time-out).
-
-    ``reason`` is a short machine-friendly cause, e.g. ``"diverged"``; ``frame`` is the output
-    frame at which it was detected, when known.
-    """
-
-    def __init__(self, reason: str, *, detail: str = "", frame: int | None = None,
-                 backend: str | None = None):
-        at = f" at frame {frame}" if frame is not None else ""
-        by = f"{backend}: " if backend else ""
-        more = f" ({detail})" if detail else ""
-        super().__init__(f"{by}simulation failed{at}: {reason}{more}")
-        self.reason = reason
-        self.detail = detail
-        self.frame = frame
-        self.backend = backend
 
 
 # ---- interface ----------------------------------------------------------------------------
@@ -157,10 +124,49 @@ class RenderResult:
     passes: tuple[str, ...] = ("rgb",)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RenderJob:
+    """One scene to render: the scene dict, its simulation result, where the images go,
+    ``views`` cameras and ``resolution`` (width, height) px; ``name`` names it in messages."""
+
+    name: str
+    scene: Mapping[str, Any]
+    sim: SimResult
+    out_dir: Path
+    views: int
+    resolution: tuple[int, int]
+
+
 class Renderer(Backend):
-    """Renders a simulation result into images (passes such as ``"rgb"``, ``"depth"``)."""
+    """Renders a simulation result into images (passes such as ``"rgb"``, ``"depth"``).
+
+    ``passes`` lists every pass the renderer can write (what :meth:`render_many` renders when
+    not told otherwise).
+    """
 
     kind = BackendKind.RENDERER
+    passes: ClassVar[tuple[str, ...]] = ("rgb",)
+
+    def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
+        """A result to render when ``<scene_dir>/sim`` holds none (written there and returned
+        opened). This base renderer has none and raises :class:`BackendError`."""
+        raise BackendError(f"no simulation result in {Path(scene_dir) / 'sim'}; run `tpadsl simulate` "
+                           f"first (renderer {self.name!r} has no fallback)")
+
+    def render_many(self, jobs: Iterable[RenderJob], *, device: str,
+                    passes: Sequence[str] | None = None) -> Iterator[tuple[RenderJob, RenderResult | TpaError]]:
+        """Render each job in turn, yielding (job, its :class:`RenderResult` or the
+        :class:`~tpadsl.errors.TpaError` that failed it): one failing scene does not stop the
+        others. ``passes`` defaults to :attr:`passes`. A backend may override this to batch
+        scenes (one process for many)."""
+        for job in jobs:
+            try:
+                res = self.render(job.scene, job.sim, out_dir=job.out_dir, views=job.views, device=device,
+                                  passes=tuple(passes or self.passes), resolution=job.resolution)
+            except TpaError as exc:
+                yield job, exc
+                continue
+            yield job, res
 
     @abc.abstractmethod
     def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
@@ -217,10 +223,10 @@ def _entry_point(name: str) -> metadata.EntryPoint:
     names = sorted({ep.name for ep in eps})
     listed = f"installed: {', '.join(names)}" if names else "no backends installed"
     raise BackendNotFoundError(f"unknown backend {name!r}; {listed}",
-                               hint=did_you_mean(name, names) or _INSTALL_HINT)
+                               hint=did_you_mean(name, names) or INSTALL_HINT)
 
 
-_INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
+INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
 
 
 def _missing_requirements(cls: type[Backend]) -> list[str]:
@@ -318,10 +324,36 @@ def find_simulator(family: str, *, capabilities: Iterable[str] = (), **options: 
     if broken:
         have += f"; could not import: {', '.join(broken)}"
     raise BackendNotFoundError(f"no simulator of family {family!r}{need}; {have}",
-                               hint=did_you_mean(family, families) or _INSTALL_HINT)
+                               hint=did_you_mean(family, families) or INSTALL_HINT)
 
 
-# ---- the `tpadsl backends` command --------------------------------------------------------
+def find_renderer(name: str | None = None, **options: Any) -> Renderer:
+    """Load renderer ``name``, or the first installed renderer (by name) when ``name`` is None."""
+    if name is not None:
+        r = load_backend(name, **options)
+        if not isinstance(r, Renderer):
+            raise BackendError(f"backend {name!r} is a {r.kind.value}, not a renderer")
+        return r
+    unavailable: list[BackendUnavailableError] = []
+    for info in available_backends():
+        try:
+            cls = load_backend_class(info.name)
+        except BackendError:
+            continue
+        if issubclass(cls, Renderer):
+            try:
+                r = load_backend(info.name, **options)
+            except BackendUnavailableError as exc:
+                unavailable.append(exc)
+                continue
+            assert isinstance(r, Renderer)
+            return r
+    if unavailable:
+        raise unavailable[0]
+    raise BackendNotFoundError("no renderer installed", hint=INSTALL_HINT)
+
+
+# ---- the `tpadsl backends` table --------------------------------------------------------
 
 
 def format_backends_table(infos: Sequence[BackendInfo]) -> str:
@@ -333,18 +365,3 @@ def format_backends_table(infos: Sequence[BackendInfo]) -> str:
     widths = [max(len(r[c]) for r in rows) for c in range(3)]
     return "\n".join(
         "  ".join(cell.ljust(w) for cell, w in zip(r[:3], widths)) + "  " + r[3] for r in rows)
-
-
-def backends_main(argv: Sequence[str] | None = None) -> int:
-    """``tpadsl backends``: print the installed backends; returns the exit code (0, or 2 for
-    unexpected arguments)."""
-    if argv:
-        print(f"usage: tpadsl backends\nerror: unexpected arguments: {' '.join(argv)}",
-              file=sys.stderr)
-        return 2
-    infos = available_backends()
-    print(format_backends_table(infos))
-    if not infos:
-        print(f"hint: {_INSTALL_HINT} (a distribution with an entry point in group "
-              f"{ENTRY_POINT_GROUP!r})")
-    return 0

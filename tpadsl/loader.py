@@ -16,7 +16,7 @@ from .confine import Roots, env_search_path, packaged_grammars
 from .errors import ErrorSink, TpaCycleError, TpaImportError, TpaNameError, TpaSyntaxError, did_you_mean
 from .files import read_text
 from .limits import MAX_IMPORT_DEPTH, MAX_IMPORTED_FILES, MAX_SOURCE_BYTES
-from .parse import parse
+from .parser import parse
 
 
 @dataclass(slots=True)

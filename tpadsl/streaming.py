@@ -10,6 +10,7 @@ after the manifest says what is there.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import os
 import signal
@@ -21,6 +22,8 @@ from pathlib import Path
 from .errors import SampleError, TpaError
 from .files import ENV_ERRNOS
 from .limits import MAX_RECORDED_FAILURES
+
+log = logging.getLogger("tpadsl.workflow")
 
 CHUNK = 64
 _WORKER: dict = {}
@@ -50,8 +53,8 @@ def _die_with_parent(parent: int) -> None:
 
 
 def init_worker(ir: dict, source, output, max_attempts, captions=None, lock_fd=None, parent=None):
-    from .compile import Program
-    from .sample import Sampler
+    from .compiler import Program
+    from .sampler import Sampler
     if parent is not None:
         if lock_fd is not None:
             os.close(lock_fd)       # the parent's lock: it must end when the parent does
@@ -79,7 +82,7 @@ def _complete(out: Path, i: int) -> bool:
     if not (out / scene_filename(i)).is_file():
         return False
     if _WORKER.get("captions") is not None:
-        from .captions.cli import captions_filename
+        from .workflow import captions_filename
         return (out / captions_filename(i)).is_file()
     return True
 
@@ -111,7 +114,7 @@ def run_chunk(args):
             try:
                 _write(out, scene_filename(i), text)
                 if _WORKER.get("captions") is not None:
-                    from .captions.cli import write_scene_captions
+                    from .workflow import write_scene_captions
                     write_scene_captions(*_WORKER["captions"], scene, out)
             except OutputWriteError as e:
                 return written, skipped, models, failed, texts, e.message
@@ -121,8 +124,8 @@ def run_chunk(args):
 
 
 class _Totals:
-    def __init__(self, count, progress):
-        self.count, self.progress = count, progress
+    def __init__(self, count, progress, emit):
+        self.count, self.progress, self.emit = count, progress, emit
         self.written = self.skipped = self.n_failed = 0
         self.models, self.failed, self.error = Counter(), [], None
         self.t0 = self.last = time.perf_counter()
@@ -136,12 +139,12 @@ class _Totals:
         self.failed.extend(f[:max(0, MAX_RECORDED_FAILURES - len(self.failed))])
         self.error = self.error or error
         for t in texts:
-            sys.stdout.write(t)
+            self.emit(t)
         now = time.perf_counter()
         if self.progress and now - self.last > 1.0:
             self.last = now
             done = self.written + self.skipped + self.n_failed
-            print(f"  {done}/{self.count} scenes ({self.written / (now - self.t0):.0f}/s)", file=sys.stderr)
+            log.info("  %d/%d scenes (%.0f/s)", done, self.count, self.written / (now - self.t0))
 
 
 def _run_all(tasks, totals: _Totals, workers: int, initargs: tuple) -> None:
@@ -168,15 +171,16 @@ def _run_all(tasks, totals: _Totals, workers: int, initargs: tuple) -> None:
 
 
 def sample_many(program, *, source, seed, start, count, output=None, workers=1, max_attempts=None,
-                progress=False, captions=None, overwrite=False) -> dict:
+                progress=False, captions=None, emit=None, overwrite=False) -> dict:
     """Sample scenes start .. start+count-1 of ``seed``; write them to ``output`` (a directory, see
-    :mod:`tpadsl.outdir`) or stdout. Returns the report the manifest holds."""
+    :mod:`tpadsl.outdir`) or pass each scene's text to ``emit`` (default: stdout). Returns the
+    report the manifest holds."""
     from .limits import MAX_ATTEMPTS as CAP, check_int, max_workers
     from .outdir import OutputDir
-    from .sample import MAX_ATTEMPTS
+    from .sampler import MAX_ATTEMPTS
     max_attempts = check_int("max attempts", MAX_ATTEMPTS if max_attempts is None else max_attempts, 1, CAP)
     workers = min(check_int("workers", workers, 1, max_workers()), max(1, -(-count // CHUNK)))
-    totals = _Totals(count, progress)
+    totals = _Totals(count, progress, emit or sys.stdout.write)
     tasks = ((seed, a, b) for a, b in chunks(start, count))
     initargs = (program.ir, source, output, max_attempts, captions)
 
