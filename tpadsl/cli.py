@@ -52,8 +52,12 @@ def _add_grammar_commands(sub) -> None:
     s.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
     s.add_argument("--start", type=int, default=0, help="index of the first scene (default 0)")
     s.add_argument("-o", "--output", help="directory for scene files (default: print to stdout)")
-    s.add_argument("--workers", type=int, default=1, help="processes to use (default 1)")
-    s.add_argument("--max-attempts", type=int, default=None, help="attempt budget per scene (default 200)")
+    s.add_argument("--workers", type=int, default=1, help="processes to use (default 1, at most 4 per core)")
+    s.add_argument("--max-attempts", type=int, default=None,
+                   help="attempt budget per scene (default 200, at most 100000)")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace the scenes of another seed or grammar in -o DIR (default: refuse; the same "
+                        "seed and grammar resume)")
     s.add_argument("--replay", metavar="SCENE", help="re-sample one scene file and write it again")
     s.add_argument("--check", action="store_true", help="with --replay: compare with the file, exit 1 if different")
     s.add_argument("--ir", help="with --replay: grammar or IR to use instead of the one the scene names")
@@ -110,12 +114,28 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:             # `tpadsl sample -n 100 | head`: the reader went away
+        _quiet_stdout()
+        return EXIT_OK
+    except OSError as e:                # the environment: disk full, read-only, permissions, paths
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"tpadsl: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
     except Exception as e:  # noqa: BLE001 - the last line of defence for the user
         if args.traceback:
             raise
         print(f"tpadsl: internal error: {type(e).__name__}: {e} (run with --traceback and report it)",
               file=sys.stderr)
         return EXIT_INTERNAL
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so that Python's exit flush does not fail again."""
+    import os
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 def _cmd_compile(args) -> int:
@@ -156,8 +176,10 @@ def _cmd_backends(args) -> int:
 
 def _cmd_sample(args) -> int:
     from . import workflow
-    if args.count < 0 or args.workers < 1 or args.start < 0 or args.seed < 0:
-        print("tpadsl sample: --count, --start and --seed must be >= 0 and --workers >= 1", file=sys.stderr)
+    from .cli_limits import sample_usage_error
+    usage = sample_usage_error(args)
+    if usage:
+        print(f"tpadsl sample: {usage}", file=sys.stderr)
         return EXIT_USAGE
     if args.replay:
         return workflow.replay(args.replay, ir_path=args.ir, output=args.output, check=args.check,
@@ -174,11 +196,13 @@ def _cmd_sample(args) -> int:
     t0 = time.perf_counter()
     report = workflow.sample_many(prog, source=source, seed=args.seed, start=args.start, count=args.count,
                                   output=args.output, workers=args.workers, max_attempts=args.max_attempts,
-                                  progress=not args.quiet and args.output is not None, captions=captions)
+                                  progress=not args.quiet and args.output is not None, captions=captions,
+                                  overwrite=args.overwrite)
     dt = time.perf_counter() - t0
     if args.output and not args.quiet:
+        kept = f", {report['skipped']} already there" if report.get("skipped") else ""
         print(f"{report['written']} scenes written to {args.output} in {dt:.2f} s "
-              f"({report['written'] / dt if dt else 0:.0f} scenes/s); {len(report['failed'])} failed",
+              f"({report['written'] / dt if dt else 0:.0f} scenes/s){kept}; {report['failed_count']} failed",
               file=sys.stderr)
     for f in report["failed"][:20]:
         print(f["error"], file=sys.stderr)
@@ -226,15 +250,15 @@ def _cmd_simulate(args) -> int:
 def _cmd_render(args) -> int:
     from .backends import find_renderer
     from .workflow import render_scenes
-    frames = None
-    if args.frames:
-        try:
-            if ":" not in args.frames:
-                raise ValueError(args.frames)
-            frames = slice(*[int(x) if x else None for x in args.frames.split(":")])
-        except (TypeError, ValueError):
-            print(f"tpadsl render: --frames must be START:STOP[:STEP], got {args.frames!r}", file=sys.stderr)
-            return EXIT_USAGE
+    from .cli_limits import parse_frames, render_usage_error
+    try:
+        frames = parse_frames(args.frames)
+        usage = render_usage_error(args)
+    except ValueError as e:
+        usage = str(e)
+    if usage:
+        print(f"tpadsl render: {usage}", file=sys.stderr)
+        return EXIT_USAGE
     options = {"engine": args.engine, "frames": frames, "overwrite": args.overwrite, "timeout_s": args.timeout}
     if args.samples is not None:
         options["samples"] = args.samples

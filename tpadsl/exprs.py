@@ -203,12 +203,33 @@ def _call(node: ast.Call, scope: Scope, sink):
             _fail(sink, TpaTypeError(f"the arguments of '{fn.name}' must share one type, got {sorted(ts)}",
                                      node.span))
         t = ts.pop()
+    if fn.random:
+        _finite_args(fn, args, node, sink)
     if fn.check and all(a["k"] in ("num", "str") for a in args):
         msg = fn.check(*[_val(a) for a in args])
         if msg:
             from .errors import TpaUnsatisfiableError
             _fail(sink, TpaUnsatisfiableError(f"{fn.name}: {msg}", node.span))
     return _fold({"k": "call", "f": fn.name, "args": args, "t": t})
+
+
+# Arguments of a distribution that may be infinite: they mean "unbounded" (normal's truncation).
+_UNBOUNDED_ARGS = {"normal": (2, 3)}
+
+
+def _finite_args(fn, args, node, sink) -> None:
+    """A distribution's constant parameters are finite (``cone([0, inf, 0], 20 deg)`` is refused)."""
+    for i, (a, x) in enumerate(zip(args, node.args)):
+        if a["k"] != "num" or i in _UNBOUNDED_ARGS.get(fn.name, ()):
+            continue
+        vals = a["v"] if isinstance(a["v"], list) else [a["v"]]
+        if not all(math.isfinite(v) for v in vals):
+            _fail(sink, TpaTypeError(f"argument {i + 1} of '{fn.name}' is not finite ({_show(a['v'])})", x.span,
+                                     hint=fn.doc))
+
+
+def _show(v) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]" if isinstance(v, list) else f"{v:g}"
 
 
 def _arity(fn):

@@ -187,6 +187,8 @@ def _check_angle(*args):
 def _check_axis(axis, *rest):
     if isinstance(axis, tuple) and v_norm(axis) == 0.0:
         return "the axis of a direction distribution must not be the zero vector"
+    if isinstance(axis, tuple) and not math.isfinite(v_norm(axis)):
+        return "the axis of a direction distribution must have a finite length"
     return _check_angle(*rest)
 
 

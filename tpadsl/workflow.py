@@ -168,7 +168,8 @@ def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Map
     from .backends import SimulationFailed, find_simulator, load_backend
     from .paths import cache_dir
     from .simresult import result_dir
-    options = dict(options or {})
+    from .sim_guard import check_sim_options, clean_sim_temporaries, prepare_on
+    options = check_sim_options(dict(options or {}))
     failed = 0
     sims: dict = {}
     try:
@@ -177,9 +178,10 @@ def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Map
             key = backend or scene["simulator"]
             if key not in sims:
                 sim = load_backend(backend, **options) if backend else find_simulator(key, **options)
-                sim.prepare(cache_dir=cache_dir("sim"), device=device)
+                prepare_on(sim, cache_dir=cache_dir("sim"), device=device)
                 sims[key] = sim
             out = path.parent / path.stem
+            clean_sim_temporaries(out)
             if result_dir(out).exists():
                 if not overwrite:
                     log.warning("%s: result exists in %s (use --overwrite)", path, result_dir(out))

@@ -79,7 +79,7 @@ class SimResultWriter:
         self._timing: Timing | None = None
         self._result: SimResult | None = None
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp_name = f".{self.path.name}.tmp-{uuid.uuid4().hex[:12]}"
+        tmp_name = f".{self.path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:12]}"   # pid: see clean_temporaries
         self._tmp: Path | None = self.path.parent / tmp_name
         (self._tmp / "frames").mkdir(parents=True)
 
