@@ -16,7 +16,7 @@ from tpadsl.errors import TpaError, TpaErrorGroup
 try:
     from tpadsl.limits import MAX_SOURCE_BYTES
 except ImportError:     # before the limits existed: the documented value
-    MAX_SOURCE_BYTES = 4 << 20
+    MAX_SOURCE_BYTES = 1 << 20
 
 ROOT = Path(__file__).resolve().parent.parent
 SECRET = "hostile-secret-5f2c9e"

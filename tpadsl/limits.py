@@ -13,8 +13,8 @@ import os
 from .errors import TpaError
 
 # ---- files ---------------------------------------------------------------------------------------
-MAX_SOURCE_BYTES = 4 << 20
-"""Largest .tpa file read (4 MiB; the default grammar is about 30 KiB)."""
+MAX_SOURCE_BYTES = 1 << 20
+"""Largest .tpa file read (1 MiB; the default grammar is 17 KiB; parsing takes about 9 ms per KiB)."""
 MAX_JSON_BYTES = 64 << 20
 """Largest IR, scene or captions JSON file read (64 MiB)."""
 MAX_IMPORT_DEPTH = 32

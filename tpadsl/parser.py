@@ -4,6 +4,7 @@ Transformer of :mod:`tpadsl.transformer`."""
 from __future__ import annotations
 
 import functools
+import re
 
 from lark import Lark, Token, Tree
 from lark.lexer import PatternStr
@@ -24,12 +25,58 @@ _TOKEN_NAMES = {
 }
 
 
+class _TooDeep(Exception):
+    def __init__(self, tree):
+        self.tree = tree
+
+
+class _DepthTree(Tree):
+    """A parse tree that knows its depth as it is built, so that absurd nesting (a sum of 500,000
+    terms is 500,000 levels deep) stops the parser at level MAX_DEPTH instead of after the parse."""
+
+    def __init__(self, data, children, meta=None):
+        super().__init__(data, children, meta)
+        d = 1
+        for c in children:
+            if isinstance(c, _DepthTree) and c.depth >= d:
+                d = c.depth + 1
+        if d > MAX_DEPTH:
+            raise _TooDeep(self)
+        self.depth = d
+
+
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
     return Lark.open_from_package(
         "tpadsl.grammar", "tpa.lark", parser="lalr", propagate_positions=True, cache=True,
-        maybe_placeholders=False,
+        maybe_placeholders=False, tree_class=_DepthTree,
     )
+
+
+def _too_deep(tree: Tree, filename: str) -> TpaSyntaxError:
+    node = tree
+    while isinstance(node, Tree) and node.children:      # the leftmost token has a position
+        node = node.children[0]
+    line, col = (node.line, node.column) if isinstance(node, Token) and node.line else (1, 1)
+    return TpaSyntaxError(f"the text is nested too deeply (more than {MAX_DEPTH} levels)",
+                          Span(file=filename, line=line, col=col, end_line=line, end_col=col + 1))
+
+
+def _check_brackets(text: str, filename: str) -> None:
+    """Refuse brackets nested deeper than MAX_DEPTH before parsing (a cheap scan of the text)."""
+    if text.count("(") + text.count("[") + text.count("{") <= MAX_DEPTH:
+        return
+    depth = 0
+    for m in _BRACKET.finditer(text):
+        depth += 1 if m.group() in "([{" else -1
+        if depth > MAX_DEPTH:
+            line = text.count("\n", 0, m.start()) + 1
+            col = m.start() - (text.rfind("\n", 0, m.start()) + 1) + 1
+            raise TpaSyntaxError(f"the text is nested too deeply (more than {MAX_DEPTH} levels of brackets)",
+                                 Span(file=filename, line=line, col=col, end_line=line, end_col=col + 1))
+
+
+_BRACKET = re.compile(r"[()\[\]{}]")
 
 
 def parse(text: str, *, filename: str = "<string>") -> ast.Module:
@@ -38,10 +85,13 @@ def parse(text: str, *, filename: str = "<string>") -> ast.Module:
         raise TpaSyntaxError(f"expected text, got {type(text).__name__}")
     if text.startswith("\ufeff"):  # a byte-order mark, as some editors write: not part of the program
         text = text[1:]
+    _check_brackets(text, filename)
     try:
         tree = _parser().parse(text)
     except UnexpectedInput as exc:
         raise _syntax_error(exc, text, filename) from None
+    except _TooDeep as exc:
+        raise _too_deep(exc.tree, filename) from None
     _check_depth(tree, filename)
     try:
         items = ToAst(filename).transform(tree)
@@ -120,10 +170,14 @@ def _literals() -> dict[str, str]:
 
 
 def _describe(tok: Token) -> str:
+    from .limits import MAX_TOKEN_QUOTE
+    text = str(tok)
+    if len(text) > MAX_TOKEN_QUOTE:      # a 50 MB token is not repeated in its error
+        text = f"{text[:MAX_TOKEN_QUOTE]}... ({len(text)} characters)"
     if tok.type == "NAME":
-        return f"name '{tok}'"
+        return f"name '{text}'"
     if tok.type == "NUMBER":
-        return f"number {tok}"
+        return f"number {text}"
     if tok.type == "STRING":
-        return f"string {tok}"
-    return f"'{tok}'"
+        return f"string {text}"
+    return f"'{text}'"
