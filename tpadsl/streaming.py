@@ -19,7 +19,7 @@ import time
 from collections import Counter, deque
 from pathlib import Path
 
-from .errors import SampleError, TpaError
+from .errors import SampleError, SceneFormatError, TpaError
 from .files import ENV_ERRNOS
 from .limits import MAX_RECORDED_FAILURES
 
@@ -90,6 +90,7 @@ def _complete(out: Path, i: int) -> bool:
 def run_chunk(args):
     """Sample (and write) one chunk; returns (written, skipped, models, failures, texts, error)."""
     from .scene import dumps, scene_filename
+    from .scene_limits import check_scene_bounds
     seed, a, b = args
     sampler, out = _WORKER["sampler"], _WORKER["output"]
     models, failed, texts, skipped, written = Counter(), [], [], 0, 0
@@ -102,11 +103,15 @@ def run_chunk(args):
         try:
             scene = sampler.sample(seed=seed, index=i)
             text = dumps(scene)
+            check_scene_bounds(scene, source=f"scene {i}")
         except SampleError as e:
             failed.append({"index": i, "error": str(e)})
             continue
         except ValueError as e:                            # a value JSON cannot hold (NaN, inf)
             failed.append({"index": i, "error": f"scene {i} cannot be written: {e}"})
+            continue
+        except SceneFormatError as e:                      # outside the limits readers accept
+            failed.append({"index": i, "error": f"scene {i} cannot be written: {e.message}"})
             continue
         if out is None:
             texts.append(text)
