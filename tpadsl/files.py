@@ -96,6 +96,11 @@ def _umask() -> int:
     return mask
 
 
+def umask_mode(mode: int = 0o666) -> int:
+    """``mode`` less the process's umask: the permissions a newly created file gets."""
+    return mode & ~_umask()
+
+
 def temporary_name(path: Path) -> Path:
     """A hidden sibling of ``path`` that names the writing process (``.NAME.PID.RAND.tmp``)."""
     return path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
@@ -106,7 +111,7 @@ def write_atomic(path, data: str | bytes, *, mode: int = 0o666) -> None:
     path = Path(path)
     tmp = temporary_name(path)
     raw = data.encode("utf-8") if isinstance(data, str) else data
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode & ~_umask())
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)   # the kernel applies the umask
     try:
         try:
             view = memoryview(raw)

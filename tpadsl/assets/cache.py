@@ -94,6 +94,8 @@ class ArtifactCache:
         p.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{key[:16]}.", suffix=".tmp", dir=p.parent)
         try:
+            from ..files import umask_mode
+            os.fchmod(fd, umask_mode())     # mkstemp makes 0600; a shared cache is readable as the umask says
             with os.fdopen(fd, "wb") as fh:
                 np.savez_compressed(fh, **arrays, **{_META: np.array(json.dumps(meta, default=_jsonable))})
                 fh.flush()
