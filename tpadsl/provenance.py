@@ -38,21 +38,20 @@ def _candidate_problem(c: str, roots: Roots) -> str | None:
     return None
 
 
-def trusted_program(scene: dict, scene_path, load, *, ir_path=None, include=()):
-    """The Program ``scene`` (read from ``scene_path``) was sampled from.
+def trusted_program(want: str, source, scene_path, load, *, ir_path=None, include=()):
+    """The Program with IR hash ``want`` that the scene file ``scene_path`` was sampled from.
 
     ``load(path, include)`` compiles a .tpa file or reads an IR file. ``ir_path`` (``--ir``, named
-    by the user) is trusted as a location; otherwise the scene's ``ir.source``, then the ``ir.json``
-    beside it. In every case the IR hash must be the scene's.
+    by the user) is trusted as a location; otherwise the scene's ``source``, then the ``ir.json``
+    beside it. In every case the IR hash must be ``want``.
     """
     scene_path = Path(scene_path)
-    want = scene["ir"]["hash"]
     roots = source_roots(scene_path, include)
     tried = []
     if ir_path:
         cands = [(str(ir_path), True)]
     else:
-        cands = [(scene["ir"]["source"], False), (str(scene_path.parent / "ir.json"), True)]
+        cands = [(source, False), (str(scene_path.parent / "ir.json"), True)]
     for c, trusted_place in cands:
         if not c:
             continue
