@@ -14,14 +14,13 @@ are in :mod:`tpadsl.scenetypes` and re-exported here.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Mapping
 
 from .errors import SceneFormatError
+from .files import write_atomic  # noqa: F401 - re-exported: writers import it from here
 from .scenecodec import scene_from_json, scene_to_json
 from .scenetypes import (DEFAULT_DOMAIN, Constraint, Domain, DynamicModel, Environment, Feature, Node, Operand,
                          OperandRef, Provenance, Relabel, RenderSettings, SceneObject, Vec3)
@@ -45,22 +44,6 @@ def scene_filename(index: int) -> str:
     return f"scene_{index:06d}.json"
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write a file so that readers never see half of it."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
 def load_schema() -> dict:
     return json.loads(resources.files("tpadsl.schemas").joinpath("scene.schema.json").read_text("utf-8"))
 
@@ -74,11 +57,21 @@ def validate(scene: dict, *, source: str = "<scene>") -> None:
     import jsonschema
     if _VALIDATOR is None:
         _VALIDATOR = jsonschema.Draft202012Validator(load_schema())
-    errs = sorted(_VALIDATOR.iter_errors(scene), key=lambda e: list(e.path))
+    try:
+        errs = sorted(_VALIDATOR.iter_errors(scene), key=lambda e: [str(p) for p in e.path])
+    except RecursionError:
+        raise SceneFormatError(f"{source}: invalid scene: nested too deeply") from None
     if errs:
         e = errs[0]
         where = "/".join(str(p) for p in e.path) or "(top)"
-        raise SceneFormatError(f"{source}: invalid scene at {where}: {e.message}")
+        raise SceneFormatError(f"{source}: invalid scene at {where}: {_short(e.message)}")
+    from .scene_limits import check_scene_bounds
+    check_scene_bounds(scene, source=source)
+
+
+def _short(message: str, width: int = 300) -> str:
+    """A schema message quotes the offending value: keep it short (a value may be megabytes)."""
+    return message if len(message) <= width else message[:width] + "..."
 
 
 def read_scene(path) -> dict:

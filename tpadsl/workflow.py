@@ -10,23 +10,19 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import multiprocessing as mp
 import shutil
 import sys
 import time
-from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from .compiler import Program, compile_file
-from .errors import SampleError, SceneFormatError, TpaError
-from .sampler import MAX_ATTEMPTS, Sampler
+from .errors import SceneFormatError, TpaError
+from .sampler import Sampler
 from .scene import Scene, dumps, scene_filename, write_atomic
 
 log = logging.getLogger(__name__)
 
-CHUNK = 64
-_WORKER: dict = {}
 _CAPTIONERS: dict = {}
 
 
@@ -88,80 +84,17 @@ def load_program(path, include=()) -> Program:
 # ---- sampling many scenes ------------------------------------------------------------------
 
 
-def _init_worker(ir: dict, source, output, max_attempts, captions=None):
-    prog = Program.from_ir(ir)
-    _WORKER["sampler"] = Sampler(prog, source=source, max_attempts=max_attempts)
-    _WORKER["output"] = Path(output) if output else None
-    _WORKER["captions"] = (prog.ir, prog.hash, captions) if captions is not None else None
-
-
-def _run_chunk(args):
-    seed, indices = args
-    sampler, out = _WORKER["sampler"], _WORKER["output"]
-    models, failed, texts = Counter(), [], []
-    for i in indices:
-        try:
-            scene = sampler.sample(seed=seed, index=i)
-        except SampleError as e:
-            failed.append({"index": i, "error": str(e)})
-            continue
-        models[f"{scene['dynamic']['model']}/{scene['dynamic']['relation']}"] += 1
-        text = dumps(scene)
-        if out is None:
-            texts.append(text)
-        else:
-            write_atomic(out / scene_filename(i), text)
-            if _WORKER.get("captions") is not None:     # scene_NNNNNN.captions.json beside the scene
-                write_scene_captions(*_WORKER["captions"], scene, out)
-    return len(indices) - len(failed), models, failed, texts
-
-
 def sample_many(program: Program, *, source, seed, start, count, output=None, workers=1, max_attempts=None,
-                progress=False, captions=None, emit=None) -> dict:
+                progress=False, captions=None, emit=None, overwrite=False) -> dict:
     """Sample scenes start .. start+count-1 of ``seed``; write them to ``output`` (a directory,
-    with ``ir.json`` and ``manifest.json``) or pass each scene's text to ``emit`` (default: stdout).
-    ``captions`` (a :class:`~tpadsl.captions.CaptionConfig`) also writes captions beside each
-    scene. Returns the manifest (counts, failures, dynamic models drawn)."""
-    max_attempts = max_attempts or MAX_ATTEMPTS
-    emit = emit or sys.stdout.write
-    out = Path(output) if output else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        write_atomic(out / "ir.json", program.to_json())
-    chunks = [(seed, list(range(a, min(start + count, a + CHUNK)))) for a in range(start, start + count, CHUNK)]
-    models, failed, written = Counter(), [], 0
-    t0 = last = time.perf_counter()
-
-    def consume(res):
-        nonlocal written, last
-        n, m, f, texts = res
-        written += n
-        models.update(m)
-        failed.extend(f)
-        for t in texts:
-            emit(t)
-        now = time.perf_counter()
-        if progress and now - last > 1.0:
-            last = now
-            log.info("  %d/%d scenes (%.0f/s)", written + len(failed), count, written / (now - t0))
-
-    initargs = (program.ir, source, output, max_attempts, captions)
-    if workers <= 1 or len(chunks) <= 1:
-        _init_worker(*initargs)
-        for ch in chunks:
-            consume(_run_chunk(ch))
-    else:
-        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        with ctx.Pool(workers, initializer=_init_worker, initargs=initargs) as pool:
-            for res in pool.imap(_run_chunk, chunks):
-                consume(res)
-    failed.sort(key=lambda f: f["index"])
-    report = {"format": "tpadsl.samples", "seed": seed, "start": start, "count": count, "written": written,
-              "failed": failed, "ir_hash": program.hash, "source": source,
-              "models": dict(sorted(models.items())), "seconds": round(time.perf_counter() - t0, 3)}
-    if out is not None:
-        write_atomic(out / "manifest.json", json.dumps(report, indent=1) + "\n")
-    return report
+    with ``ir.json`` and ``manifest.json``; locked, resumable, see :mod:`tpadsl.outdir`) or pass
+    each scene's text to ``emit`` (default: stdout). ``captions`` (a
+    :class:`~tpadsl.captions.CaptionConfig`) also writes captions beside each scene. Memory does
+    not grow with ``count`` (:mod:`tpadsl.streaming`). Returns the manifest (counts, failures,
+    dynamic models drawn)."""
+    from .streaming import sample_many as stream
+    return stream(program, source=source, seed=seed, start=start, count=count, output=output, workers=workers,
+                  max_attempts=max_attempts, progress=progress, captions=captions, emit=emit, overwrite=overwrite)
 
 
 # ---- captions ------------------------------------------------------------------------------
@@ -218,29 +151,16 @@ def replay(scene_path, *, ir_path=None, output=None, check=False, include=(), em
 
 
 def replay_program(scene, scene_path: Path, ir_path=None, include=()) -> Program:
-    """The Program a scene file was sampled from: ``ir_path``, else the source the scene records,
-    else the ir.json beside it; the IR hash must match the scene's. ``scene`` is a
-    :class:`~tpadsl.scene.Scene`, its :class:`~tpadsl.scene.Provenance` or a scene dict."""
+    """The Program a scene file was sampled from: ``ir_path``, else the source the scene records
+    (only inside the trusted directories, see :mod:`tpadsl.provenance`), else the ir.json beside
+    it; the IR hash must match the scene's. ``scene`` is a :class:`~tpadsl.scene.Scene`, its
+    :class:`~tpadsl.scene.Provenance` or a scene dict."""
+    from .provenance import trusted_program
     if isinstance(scene, Scene):
         scene = scene.provenance
     want, source = (scene["ir"]["hash"], scene["ir"]["source"]) if isinstance(scene, dict) \
         else (scene.ir_hash, scene.ir_source)
-    tried = []
-    cands = [ir_path] if ir_path else [source, str(Path(scene_path).parent / "ir.json")]
-    for c in cands:
-        if not c or not Path(c).exists():
-            tried.append(f"{c} (missing)")
-            continue
-        try:
-            prog = load_program(c, include)
-        except TpaError as e:
-            tried.append(f"{c} ({e.message})")
-            continue
-        if prog.hash == want:
-            return prog
-        tried.append(f"{c} (IR hash {prog.hash[:19]}..., the scene needs {want[:19]}...)")
-    raise SceneFormatError(f"{scene_path}: cannot find the grammar this scene was sampled from; tried "
-                           + "; ".join(tried), hint="pass it with --ir")
+    return trusted_program(want, source, scene_path, load_program, ir_path=ir_path, include=include)
 
 
 # ---- simulation ----------------------------------------------------------------------------
@@ -253,7 +173,8 @@ def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Map
     from .backends import SimulationFailed, find_simulator, load_backend
     from .paths import cache_dir
     from .simresult import result_dir
-    options = dict(options or {})
+    from .sim_guard import check_sim_options, clean_sim_temporaries, prepare_on
+    options = check_sim_options(dict(options or {}))
     failed = 0
     sims: dict = {}
     try:
@@ -264,9 +185,10 @@ def simulate_scenes(paths: Iterable, *, backend: str | None = None, options: Map
                 raise SceneFormatError(f"{path}: the scene names no simulator family; pass --backend")
             if key not in sims:
                 sim = load_backend(backend, **options) if backend else find_simulator(key, **options)
-                sim.prepare(cache_dir=cache_dir("sim"), device=device)
+                prepare_on(sim, cache_dir=cache_dir("sim"), device=device)
                 sims[key] = sim
             out = path.parent / path.stem
+            clean_sim_temporaries(out)
             if result_dir(out).exists():
                 if not overwrite:
                     log.warning("%s: result exists in %s (use --overwrite)", path, result_dir(out))
