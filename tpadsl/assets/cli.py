@@ -1,4 +1,4 @@
-"""``tpadsl assets prepare`` and ``tpadsl assets list`` (called from :mod:`tpadsl.cli`)."""
+"""``tpadsl assets prepare``, ``list`` and ``extents`` (called from :mod:`tpadsl.cli`)."""
 
 from __future__ import annotations
 
@@ -30,6 +30,11 @@ def add_parser(sub) -> None:
     ls = asub.add_parser("list", help="list known shapes and cached artefacts")
     ls.add_argument("--cache-dir", default=None)
     ls.add_argument("--json", action="store_true", help="machine-readable output")
+    ex = asub.add_parser("extents", help="measure shapes' true extents and write them as a .tpa table")
+    ex.add_argument("shapes", nargs="*", metavar="SHAPE_ID",
+                    help="shape ids (default: the built-ins and every mesh-folder entry)")
+    ex.add_argument("-o", "--output", default=None, help="the .tpa file to write (default: stdout)")
+    ex.add_argument("--name", default="shape_extents", help="the table's name in .tpa")
 
 
 def grammar_shapes(program) -> list[str]:
@@ -70,10 +75,12 @@ def cmd_assets(args) -> int:
     from . import ArtifactCache, Library
     action = getattr(args, "assets_command", None)
     if action is None:
-        print("tpadsl assets: choose an action: prepare or list", file=sys.stderr)
+        print("tpadsl assets: choose an action: prepare, list or extents", file=sys.stderr)
         return 2
-    cache = ArtifactCache(args.cache_dir) if args.cache_dir else ArtifactCache()
     library = Library.from_env()
+    if action == "extents":
+        return _extents(args, library)
+    cache = ArtifactCache(args.cache_dir) if args.cache_dir else ArtifactCache()
     if action == "list":
         return _list(cache, library, as_json=args.json)
     return _prepare(args, cache, library)
@@ -94,6 +101,18 @@ def _list(cache, library, *, as_json: bool) -> int:
     print(f"{len(arts)} cached artefacts in {cache.root}:")
     for a in arts:
         print(f"  {a['kind']:9s} {a['key'][:12]} {a.get('shape_id', '?'):28s} {a['bytes'] / 1e6:8.2f} MB")
+    return 0
+
+
+def _extents(args, library) -> int:
+    from .extents import measure, table_text, write_table
+    ids = list(args.shapes) or [e.shape_id for e in library.entries() if not e.shape_id.startswith("thingi10k:")]
+    ext = measure(dict.fromkeys(ids), library)
+    if args.output:
+        write_table(args.output, ext, name=args.name)
+        print(f"{len(ext)} shapes' extents written to {args.output}", file=sys.stderr)
+    else:
+        sys.stdout.write(table_text(ext, name=args.name))
     return 0
 
 
