@@ -150,6 +150,15 @@ class Case(Node):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Otherwise(Node):
+    """``otherwise reject | unlabelled | derive N [of L, ...]``: a value in no label's region."""
+
+    kind: str  # "reject" | "unlabelled" | "derive"
+    n: int = 0
+    of: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Feature(Node):
     name: str
     title: str | None
@@ -160,6 +169,7 @@ class Feature(Node):
     labels: tuple[Label, ...] = ()
     cases: tuple[Case, ...] = ()
     override: bool = False
+    otherwise: Otherwise | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -194,6 +204,17 @@ class ExtendFeature(Node):
     path: Path
     labels: tuple[Label, ...] = ()
     cases: tuple[Case, ...] = ()
+    otherwise: Otherwise | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RoleFilter(Node):
+    """``where Attr.feature [not] in [L1, L2]``: the role's object holds (or not) one of the labels."""
+
+    path: Path
+    negate: bool
+    labels: tuple[str, ...]
+    label_spans: tuple[Span, ...] = ()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -201,6 +222,7 @@ class Role(Node):
     name: str
     pool: str
     pool_span: Span
+    filters: tuple[RoleFilter, ...] = ()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -245,6 +267,37 @@ class Block(Node):
 class Dynamic(Node):
     name: Path
     items: tuple
+    mode: str = "define"
+    weight: float | None = None
+    weight_span: Span | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RelationWords(Node):
+    """``relation to "towards", "at"`` inside a dynamic model: that model's words for a relation."""
+
+    relation: str
+    words: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Table(Node):
+    """``table NAME : TYPE { "key": expr ... }`` (constants keyed by strings)."""
+
+    name: Path
+    type: str
+    type_span: Span
+    entries: tuple[tuple[str, Node, Span], ...]
+    mode: str = "define"  # "define" | "override" | "extend"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Bystanders(Node):
+    """``bystanders { constraints on 'it'; silent it.f, ... }`` or ``bystanders free``."""
+
+    free: bool
+    items: tuple = ()  # Constraint | Let
+    silent: tuple[Path, ...] = ()
     mode: str = "define"
 
 

@@ -12,6 +12,7 @@ Expression IR is JSON data, one dict per node with a kind ``k`` and a type ``t``
     {"k": "op", "op": "+|-|*|/|+-", "a": e, "b": e}
     {"k": "neg", "a": e}     {"k": "comp", "a": e, "i": 0}
     {"k": "call", "f": "uniform", "args": [e, ...]}
+    {"k": "lookup", "table": "shape_extents", "key": e, "entries": {"cube": [1, 1, 1], ...}}
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ class Scope:
     feature_names: Callable | None = None  # () -> names for "did you mean"
     roles: dict = field(default_factory=dict)  # role -> resolver(parts, span) -> (key, type, nparts)
     lets: dict = field(default_factory=dict)  # let name -> type
+    tables: dict = field(default_factory=dict)  # table name -> {"t": type, "entries": {key: value}}
     allow_random: bool = True
     where: str = "expression"
 
@@ -114,6 +116,9 @@ def _res_node(node, scope: Scope, sink: ErrorSink) -> dict:
             base = _res(node.obj, scope, sink)
             return _components(base, [node.name], node.span, sink)
         return _name_chain(parts, node, scope, sink)
+    if isinstance(node, ast.Index) and isinstance(node.obj, ast.Name) and node.obj.id in scope.tables \
+            and node.obj.id not in scope.lets and node.obj.id not in scope.roles:
+        return _lookup(node, scope, sink)
     if isinstance(node, ast.Index):
         base = _res(node.obj, scope, sink)
         idx = _res(node.index, scope, sink)
@@ -133,6 +138,26 @@ def _res_node(node, scope: Scope, sink: ErrorSink) -> dict:
     if isinstance(node, ast.Call):
         return _call(node, scope, sink)
     _fail(sink, TpaTypeError("not an expression", node.span))
+
+
+def _lookup(node, scope: Scope, sink):
+    """``T[key]``: a table entry chosen by a string (usually a symbol feature)."""
+    name = node.obj.id
+    table = scope.tables[name]
+    key = _res(node.index, scope, sink)
+    if key["t"] != "str":
+        _fail(sink, TpaTypeError(f"table '{name}' is keyed by strings, got a {key['t']}", node.index.span))
+    if key["k"] == "str" and key["v"] not in table["entries"]:
+        _fail(sink, TpaNameError(f"table '{name}' has no entry \"{key['v']}\"", node.index.span,
+                                 hint=did_you_mean(key["v"], table["entries"])))
+    return _fold({"k": "lookup", "table": name, "key": key, "entries": table["entries"], "t": table["t"]})
+
+
+def table_keys(e: dict):
+    """Every (table name, key expression, entries) looked up in an expression."""
+    for n in walk(e):
+        if n["k"] == "lookup":
+            yield n["table"], n["key"], n["entries"]
 
 
 def _binop(node, a, b, scope, sink):
@@ -233,12 +258,18 @@ def _fold(e: dict) -> dict:
     k = e["k"]
     if k == "vec" and all(x["k"] == "num" for x in e["items"]):
         return {"k": "num", "v": [x["v"] for x in e["items"]], "t": "vec3"}
+    if k == "lookup" and e["key"]["k"] == "str":
+        return _const(_tup(e["entries"][e["key"]["v"]]), e["t"])
     kids = {"op": ("a", "b"), "neg": ("a",), "comp": ("a",)}.get(k)
     if kids and all(e[c]["k"] == "num" for c in kids) and not (k == "op" and e["op"] == "+-"):
         return _const(evaluate(e), e["t"])
     if k == "call" and not REGISTRY[e["f"]].random and all(is_const(a) for a in e["args"]):
         return _const(evaluate(e), e["t"])
     return e
+
+
+def _tup(v):
+    return tuple(v) if isinstance(v, list) else v
 
 
 def _const(v, t):
@@ -267,7 +298,7 @@ class _ConstCtx:
 def walk(e: dict):
     """Every node of an expression tree, depth first."""
     yield e
-    for c in ("a", "b"):
+    for c in ("a", "b", "key"):
         if c in e:
             yield from walk(e[c])
     for x in e.get("items", ()) or ():
@@ -304,6 +335,8 @@ def to_text(e: dict) -> str:
         return f"-{to_text(e['a'])}"
     if k == "comp":
         return f"{to_text(e['a'])}.{'xyz'[e['i']]}"
+    if k == "lookup":
+        return f"{e['table']}[{to_text(e['key'])}]"
     return f"{e['f']}(" + ", ".join(to_text(a) for a in e["args"]) + ")"
 
 
@@ -368,7 +401,23 @@ def build(e: dict, memo: bool = True) -> Callable:
         return lambda ctx: fa(ctx)[i]
     if k == "op":
         return _build_op(e, memo)
+    if k == "lookup":
+        return _build_lookup(e, memo)
     return _build_call(e, memo)
+
+
+def _build_lookup(e, memo):
+    fk, name = build(e["key"], memo), e["table"]
+    entries = {k: (tuple(float(x) for x in v) if isinstance(v, list) else v) for k, v in e["entries"].items()}
+
+    def look(ctx):
+        key = fk(ctx)
+        try:
+            return entries[key]
+        except KeyError:
+            from .errors import SampleError
+            raise SampleError(f"table '{name}' has no entry \"{key}\" (add it, e.g. with `tpadsl assets extents`)")
+    return look
 
 
 def _memoised(f, memo=True):
