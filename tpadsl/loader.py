@@ -35,6 +35,8 @@ class Definitions:
     feature_exts: list = field(default_factory=list)  # (ast.ExtendFeature, prefix)
     lexicon: list = field(default_factory=list)  # (entry, prefix)
     sim_rules: list = field(default_factory=list)  # (rule, prefix) in priority order
+    tables: dict = field(default_factory=dict)  # name -> Def(ast.Table); extends: `extend table`
+    bystanders: tuple | None = None  # (ast.Bystanders, prefix): the one in force
     start: tuple | None = None  # (ast.Start, prefix)
     domain: tuple | None = None
     grammar: ast.GrammarDecl | None = None
@@ -140,6 +142,11 @@ class Loader:
                 d.feature_exts.append((item, prefix))
             elif isinstance(item, ast.Lexicon):
                 d.lexicon.extend((e, prefix) for e in item.entries)
+            elif isinstance(item, ast.Table):
+                self._node_or_dynamic(d.tables, item, prefix, "table")
+            elif isinstance(item, ast.Bystanders):
+                if item.mode == "override" or self._singleton("bystanders", item, module):
+                    d.bystanders = (item, prefix)
             elif isinstance(item, ast.Simulators):
                 rules = [(r, prefix) for r in item.rules]
                 d.sim_rules = rules + d.sim_rules if item.extend else d.sim_rules + rules
@@ -199,7 +206,7 @@ def _name_span(node):
     """Where a definition's name is written (the whole definition for a constant)."""
     if isinstance(node, ast.Production):
         return node.lhs.span
-    if isinstance(node, (ast.NodeDecl, ast.Dynamic)):
+    if isinstance(node, (ast.NodeDecl, ast.Dynamic, ast.Table)):
         return node.name.span
     return node.span
 
