@@ -43,7 +43,7 @@ def _sampler(program, grammar):
 
 def _default_grammar():
     try:
-        from tpadsl.cli import default_grammar
+        from tpadsl.workflow import default_grammar
         return default_grammar()
     except ImportError:
         return str(HERE.parent / "grammar" / "tpa_net.tpa")

@@ -22,15 +22,18 @@
     and (``tpa_net`` only) the simulator family is MPM exactly when some material needs it.
 
 Each violation is a string starting with its check's tag, e.g. ``"(c) TargetObj_0 and ..."``.
-Values moved by constraints may lie outside every label's range; they must then carry the nearest
-label (as the paper's relabelling after constraints implies); values nothing moved must lie in
-their own label's range.
+Every value lies in its own label's range (labels that hold, issue 11). A value that lies in no
+label's range carries what the default grammar's ``otherwise`` says: a velocity direction the
+label ``"A+B"`` of its two nearest axis labels (Up, Down, Right, Left, Forward, Backward), an
+initial position no label (``null``); bystanders' velocity features carry no label (``null``).
+Sizes are the shape's extents (read from ``grammar/shape_extents.tpa``) times the label's range.
 """
 
 from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 REL_TOL = 1e-9  # order kinds and eq: relative tolerance
 ANGLE_TOL = 1e-6  # direction kinds [rad]
@@ -408,6 +411,17 @@ DIRECTIONS = {"Up": ("cone", UP, 0.0, 20 * DEG, False), "Down": ("cone", DOWN, 0
               "Horizontal": ("cone", UP, 75 * DEG, 105 * DEG, False),
               "Vertical": ("cone", UP, 0.0, 15 * DEG, True)}
 POSITIONS = {"OnGround": ("ground",), "InSky": ("sky",)}
+AXES = ("Up", "Down", "Right", "Left", "Forward", "Backward")   # velocity_direction: otherwise derive 2 of these
+
+
+def _read_extents():
+    """{shape id: extents} from grammar/shape_extents.tpa, read with a regular expression."""
+    text = (Path(__file__).resolve().parents[1] / "grammar" / "shape_extents.tpa").read_text(encoding="utf-8")
+    return {m.group(1): tuple(float(x) for x in m.group(2).split(","))
+            for m in re.finditer(r'^\s*"([^"]+)":\s*\[([^\]]+)\]', text, re.M)}
+
+
+EXTENTS = _read_extents()
 MATERIALS = {"Elastic": "elastic", "Rigid": "rigid", "Fluid": "fluid", "Snow": "snow", "Mud": "mud",
              "Sand": "sand", "Granular": "granular"}
 MPM_MATERIALS = frozenset({"Fluid", "Snow", "Mud", "Sand", "Granular"})
@@ -445,8 +459,8 @@ _OBJECT = {
     "Appearance.finish": {"Glossy": _rng(0.02, 0.2), "Matte": _rng(0.6, 0.95)},
     "Shape.shape": {"Cube": _const("cube"), "Sphere": _const("sphere"), "Cylinder": _const("cylinder"),
                     "Mesh": ("choice", MESHES)},
-    "Shape.size": {"Small": ("iso", 0.12, 0.2), "Medium": ("iso", 0.2, 0.32), "Large": ("iso", 0.32, 0.45),
-                   "SuperLarge": ("iso", 0.45, 0.6)},
+    "Shape.size": {"Small": ("scaled", 0.12, 0.2), "Medium": ("scaled", 0.2, 0.32),
+                   "Large": ("scaled", 0.32, 0.45), "SuperLarge": ("scaled", 0.45, 0.6)},
     "Motion.velocity_value": {"Slow": _rng(0.0, 1.5), "Medium": _rng(1.5, 3.0), "Fast": _rng(3.0, 5.0)},
     "Motion.velocity_direction": DIRECTIONS,
     "Motion.initial_position": POSITIONS,
@@ -505,10 +519,14 @@ def _region_distance(region, value, node):
         if not isinstance(value, float) or value != round(value):
             return INF
         return _iv_dist(value, region[1], region[2])
-    if kind == "iso":
-        if not _is_vec(value) or not (value[0] == value[1] == value[2]):
+    if kind == "scaled":  # extents(shape) * s, s in [lo, hi]
+        ext = EXTENTS.get((_feature(node, "Shape.shape") or {}).get("value"))
+        if not _is_vec(value) or ext is None:
             return INF
-        return _iv_dist(value[0], region[1], region[2])
+        s = max(value)
+        if any(abs(v - e * s) > 1e-12 * max(1.0, s) for v, e in zip(value, ext)):
+            return INF
+        return _iv_dist(s, region[1], region[2])
     if kind == "box":
         if not _is_vec(value):
             return INF
@@ -536,26 +554,42 @@ def _region_distance(region, value, node):
     return INF
 
 
-def _check_label(where, label, value, regions, node, movable, problems, tag="g"):
+OTHERWISE = {"Motion.velocity_direction": "derive", "Motion.initial_position": "unlabelled"}
+SILENT_BYSTANDER = {"Motion.velocity_value", "Motion.velocity_direction"}
+
+
+def _check_label(where, label, value, regions, node, movable, problems, tag="g", key=None, bystander=False):
+    dists = {name: _region_distance(r, value, node) for name, r in regions.items()}
+    inside = sorted(n for n, d in dists.items() if d == 0.0)
+    if label is None:
+        if bystander and key in SILENT_BYSTANDER:
+            return
+        if OTHERWISE.get(key) != "unlabelled":
+            problems.append(f"({tag}) {where}: no label, but the feature is always labelled")
+        elif inside:
+            problems.append(f"({tag}) {where}: no label, but value {value!r} lies in {inside}")
+        return
+    if isinstance(label, str) and "+" in label and OTHERWISE.get(key) == "derive":
+        parts = label.split("+")
+        ranked = sorted(dists[a] for a in AXES)
+        if inside:
+            problems.append(f"({tag}) {where}: derived label {label!r} but value {value!r} lies in {inside}")
+        elif len(parts) != 2 or any(p not in AXES for p in parts) or \
+                any(dists[p] > ranked[1] * (1 + 1e-9) + 1e-12 for p in parts):
+            problems.append(f"({tag}) {where}: derived label {label!r} does not name the two axes nearest {value!r}")
+        return
     if label not in regions:
         problems.append(f"({tag}) {where}: label {label!r} is not one of {sorted(regions)}")
         return
-    dists = {name: _region_distance(r, value, node) for name, r in regions.items()}
-    mine = dists[label]
-    if mine == 0.0:
+    if dists[label] == 0.0:
         return
-    best = min(dists.values())
-    if best == 0.0:
-        inside = sorted(n for n, d in dists.items() if d == 0.0)
+    if inside:
         problems.append(f"({tag}) {where}: value {value!r} has label {label!r} but lies in {inside}")
-    elif not movable:
+    else:
         problems.append(f"({tag}) {where}: value {value!r} lies outside its label {label!r} (and outside every label)")
-    elif mine > best * (1 + 1e-9) + 1e-12:
-        nearest = sorted(n for n, d in dists.items() if d <= best * (1 + 1e-9) + 1e-12)
-        problems.append(f"({tag}) {where}: value {value!r} lies in no label; {label!r} is not the nearest ({nearest})")
 
 
-def _check_labels(nodes, movable, problems):
+def _check_labels(nodes, movable, problems, bystanders=frozenset()):
     for nid, node in nodes.items():
         sym = node.get("symbol")
         if sym not in FEATURES:
@@ -568,7 +602,7 @@ def _check_labels(nodes, movable, problems):
             rec = _feature(node, key)
             if rec is not None:
                 _check_label(f"{nid}.{key}", rec["label"], _val(rec["value"]), regions, node,
-                             (nid, key) in movable, problems)
+                             (nid, key) in movable, problems, key=key, bystander=nid in bystanders)
         for key, (given, cases) in DEPENDENT.get(sym, {}).items():
             rec, grec = _feature(node, key), _feature(node, given)
             if rec is None or grec is None:
@@ -612,7 +646,8 @@ def check_scene(scene: dict) -> list[str]:
     for e in scene.get("reassigned", []):
         movable.add((e.get("object"), e.get("feature")))
     if (scene.get("ir") or {}).get("grammar") == "tpa_net":
-        _check_labels(nodes, movable, problems)
+        bystanders = {o["id"] for o in objects} - set(roles.values())
+        _check_labels(nodes, movable, problems, bystanders)
         _check_simulator(scene, nodes, problems)
     return problems
 

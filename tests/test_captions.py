@@ -176,7 +176,10 @@ def test_spans_slice_exactly_their_words(default):
                 attr, name = sp["feature"].split(".")
                 assert node["attributes"][attr][name]["label"] == sp["label"]
                 entry = lex.entry(node["symbol"], sp["feature"])
-                words = entry["words"].get(sp["label"]) or lex.meshes[sp["mesh"]]
+                words = entry["words"].get(sp["label"])
+                if words is None and "+" in sp["label"]:  # a derived label: its parts' first words
+                    words = [" and ".join(entry["words"][p][0] for p in sp["label"].split("+"))]
+                words = words or lex.meshes[sp["mesh"]]
                 forms = {w for w in words} | {inflect_word(w, "NNS") for w in words}
                 assert piece.lower() in forms, (piece, words)
             elif sp["kind"] == "verb":
@@ -184,7 +187,8 @@ def test_spans_slice_exactly_their_words(default):
                 forms = {inflect_word(w, f) for w in lex.verbs[sp["dynamic"]] for f in ("VB", "VBZ", "VBD", "VBG", "VBN")}
                 assert piece.lower() in forms
             elif sp["kind"] == "relation":
-                assert sp["relation"] == s["dynamic"]["relation"] and piece in lex.relations[sp["relation"]]
+                own = s_ir_words(lex, s)
+                assert sp["relation"] == s["dynamic"]["relation"] and piece in (own or lex.relations[sp["relation"]])
             elif sp["kind"] == "mention":
                 assert any(o["id"] == sp["object"] for o in s["objects"])
         assert {"noun", "verb", "mention"} <= kinds
@@ -299,3 +303,9 @@ def test_sampling_without_captions_imports_no_caption_dependencies():
             "if m in sys.modules])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def s_ir_words(lex, scene):
+    """The drawn model's own words for the drawn relation (``relation to "onto"`` in a model), if any."""
+    d = (lex.ir.get("dynamics") or {}).get(scene["dynamic"]["model"]) or {}
+    return (d.get("relation_words") or {}).get(scene["dynamic"]["relation"])

@@ -124,13 +124,13 @@ def test_every_model_and_relation_appears(sampled):
 _SD, _LE, _GE, _EQ = "similar_dir", "less_eq", "larger_eq", "eq"
 _BASE = {  # model -> (kinds, roles) of the model block, whens on the relation included per relation below
     "JUMP": ([_SD, _LE], {"sub"}), "DROP": ([_SD, _GE, _LE], {"sub"}), "FLY": ([_SD, _LE, _LE], {"sub"}),
-    "THROW": ([_LE], {"sub"}), "SLIDE": ([_SD], {"sub"}), "PUSH": ([_SD, _LE, _GE], {"sub", "obj"}),
+    "THROW": ([_LE], {"sub"}), "SLIDE": ([_SD], {"sub"}), "PUSH": ([_EQ, _SD, _LE, _GE], {"sub", "obj"}),
     "STRIKE": ([_SD, _SD, _LE, _LE], {"sub", "obj"}),
 }
 _VARIANT = {("THROW", "UP"): [_SD], ("THROW", "DOWN"): [_SD, _LE]}
 _RELATION = {  # (model, relation) -> (extra kinds, incl. "when relation != from" blocks, extra roles)
     ("JUMP", "none"): ([_EQ], set()), ("JUMP", "from"): ([_EQ], {"obj"}), ("JUMP", "to"): ([_EQ, _SD], {"obj"}),
-    ("SLIDE", "none"): ([_LE], set()), ("SLIDE", "from"): ([_EQ], {"obj"}), ("SLIDE", "to"): ([_LE, _EQ], {"obj"}),
+    ("SLIDE", "none"): ([_EQ], set()), ("SLIDE", "from"): ([_EQ], {"obj"}), ("SLIDE", "to"): ([_EQ, _EQ], {"obj"}),
     ("PUSH", "none"): ([_EQ], set()), ("PUSH", "from"): ([_EQ, _EQ], {"extra"}),
     ("PUSH", "to"): ([_EQ, _EQ], {"extra"}),
     ("STRIKE", "none"): ([], set()), ("STRIKE", "from"): ([_EQ], set()), ("STRIKE", "to"): ([], {"extra"}),

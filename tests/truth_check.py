@@ -195,7 +195,7 @@ def region(e, feats, tables):
             if not (isinstance(kr, Values) and len(kr.items) == 1):
                 raise _Skip
             key = next(iter(kr.items))
-        table = tables.get(e["table"]) or {}
+        table = (tables.get(e["table"]) or {}).get("entries") or {}
         if key not in table:
             raise _Skip
         return _of(table[key])
@@ -321,7 +321,11 @@ def _label_problem(f, label, value, regions):
             return f"has the derived label {label!r} but lies in {inside}"
         if any(p not in regions for p in parts):
             return f"derived label {label!r} names a label the feature does not have"
-        ranked = sorted(regions.values())
+        basis = (f.get("otherwise") or {}).get("of") or list(regions)
+        if any(p not in basis for p in parts) or len(set(parts)) != len(parts) or \
+                len(parts) != (f.get("otherwise") or {}).get("n"):
+            return f"derived label {label!r} is not {(f.get('otherwise') or {}).get('n')} distinct labels of {basis}"
+        ranked = sorted(regions[b] for b in basis if b in regions)
         cut = ranked[len(parts) - 1] if len(ranked) >= len(parts) else INF
         if any(regions[p] > cut * (1 + 1e-9) + 1e-12 for p in parts):
             return f"derived label {label!r} does not name its nearest labels"
@@ -334,8 +338,9 @@ def _label_problem(f, label, value, regions):
     return None
 
 
-def check_labels(nodes, ir, out):
-    """Every recorded label of every node contains its value; returns how many were not checkable."""
+def check_labels(nodes, ir, out, silent=frozenset()):
+    """Every recorded label of every node contains its value; returns how many were not checkable.
+    ``silent``: (node id, key) of bystanders' features the grammar's ``bystanders`` silences."""
     unchecked = 0
     tables = ir.get("tables") or {}
     for nid, node in nodes.items():
@@ -348,6 +353,8 @@ def check_labels(nodes, ir, out):
             if f["key"] not in vals:
                 continue
             label, value = vals[f["key"]]
+            if label is None and (nid, f["key"]) in silent:
+                continue
             try:
                 regions = {lab["name"]: region(lab["expr"], feats, tables).dist(value)
                            for lab in _case_labels(f, vals)}
@@ -467,20 +474,22 @@ def check_relations(scene, things, out):
             out.append(("relation", f"PUSH: {why}"))
 
 
-def _all_roles(ir_model):
+def _drawn_roles(ir_model, relation, variants):
+    """The roles the drawn model, relation and variants declare: name -> IR role."""
     out = {}
-    stack = [ir_model["block"]] + list(ir_model.get("relations", []))
-    while stack:
-        b = stack.pop()
+    blocks = [ir_model.get("block") or {}] + [r for r in ir_model.get("relations", []) if r.get("name") == relation]
+    while blocks:
+        b = blocks.pop()
         for r in b.get("roles", []):
             out.setdefault(r["name"], r)
-        stack += list(b.get("variants", [])) + list(b.get("whens", []))
+        blocks += [v for v in b.get("variants", []) if v.get("name") in variants]
     return out
 
 
 def check_roles(scene, ir, nodes, things, out):
     dyn = scene.get("dynamic") or {}
-    spec = _all_roles((ir.get("dynamics") or {}).get(dyn.get("model"), {"block": {}}))
+    spec = _drawn_roles((ir.get("dynamics") or {}).get(dyn.get("model"), {"block": {}}), dyn.get("relation"),
+                        set(dyn.get("variants") or ()))
     pools = ir.get("pools") or {}
     for r, oid in (dyn.get("roles") or {}).items():
         node, t = nodes.get(oid), things.get(oid)
@@ -514,10 +523,12 @@ def truth_check(scene, ir):
     """(violations, unchecked): violations as (category, message); unchecked: labels not bounded."""
     out = []
     nodes = _walk(scene["tree"], {})
-    unchecked = check_labels(nodes, ir, out)
     things = {o["id"]: Thing(o, nodes.get(o["id"], {})) for o in scene.get("objects", [])}
     roles = set(((scene.get("dynamic") or {}).get("roles") or {}).values())
     bystanders = {i for i in things if i not in roles}
+    bys = ir.get("bystanders") or {}
+    silent = {(i, k) for i in bystanders if not things[i].static for k in bys.get("silent", ())}
+    unchecked = check_labels(nodes, ir, out, silent)
     for i in bystanders:
         t = things[i]
         if not t.static and norm(t.vel) > 1e-12:

@@ -289,6 +289,7 @@ class _ToAst(Transformer):
         i += 1
         unit = given = None
         labels, cases = [], []
+        otherwise = None
         for x in c[i:]:
             if isinstance(x, tuple) and x[0] == "unit":
                 unit = x[1]
@@ -298,9 +299,16 @@ class _ToAst(Transformer):
                 labels.append(x)
             elif isinstance(x, ast.Case):
                 cases.append(x)
+            elif isinstance(x, ast.Otherwise):
+                otherwise = x
         return ast.Feature(span=self._span(meta), name=name, title=title, type=str(type_tok),
                            type_span=self._tspan(type_tok), unit=unit, given=given, labels=tuple(labels),
-                           cases=tuple(cases), override=override)
+                           cases=tuple(cases), override=override, otherwise=otherwise)
+
+    def otherwise_decl(self, meta, c):
+        kind = str(c[0])
+        n = self._int(c[1]) if len(c) > 1 else 0
+        return ast.Otherwise(span=self._span(meta), kind=kind, n=n, of=tuple(str(t) for t in c[2:]))
 
     def when_block(self, meta, c):
         parents = tuple(str(t) for t in c if isinstance(t, Token))
@@ -330,10 +338,25 @@ class _ToAst(Transformer):
 
     # -- dynamic models --------------------------------------------------------------------------
     def dynamic_decl(self, meta, c):
-        return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(c[1:]))
+        weight = span = None
+        rest = c[1:]
+        if rest and isinstance(rest[0], tuple) and rest[0][0] == "weight":
+            weight, span, rest = rest[0][1], self._span(meta), rest[1:]
+        return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(rest), weight=weight, weight_span=span)
 
     def role_decl(self, meta, c):
-        return ast.Role(span=self._span(meta), name=str(c[0]), pool=str(c[1]), pool_span=self._tspan(c[1]))
+        filters = tuple(x for x in c[2:] if isinstance(x, ast.RoleFilter))
+        return ast.Role(span=self._span(meta), name=str(c[0]), pool=str(c[1]), pool_span=self._tspan(c[1]),
+                        filters=filters)
+
+    def role_filter(self, meta, c):
+        negate = isinstance(c[1], Token) and c[1].type == "NOT"
+        names = [t for t in c[1:] if isinstance(t, Token) and t.type == "NAME"]
+        return ast.RoleFilter(span=self._span(meta), path=c[0], negate=negate, labels=tuple(str(t) for t in names),
+                              label_spans=tuple(self._tspan(t) for t in names))
+
+    def relation_words(self, meta, c):
+        return ast.RelationWords(span=self._span(meta), relation=str(c[0]), words=c[1])
 
     def let_decl(self, meta, c):
         return ast.Let(span=self._span(meta), name=str(c[0]), expr=c[1])
@@ -402,6 +425,29 @@ class _ToAst(Transformer):
     def lex_silent(self, meta, c):
         return ast.LexSilent(span=self._span(meta), paths=tuple(c))
 
+    # -- tables and bystanders ---------------------------------------------------------------------
+    def table_entry(self, meta, c):
+        return (self._string(c[0]), c[1], self._tspan(c[0]))
+
+    def table_decl(self, meta, c):
+        return ast.Table(span=self._span(meta), name=c[0], type=str(c[1]), type_span=self._tspan(c[1]),
+                         entries=tuple(c[2:]))
+
+    def extend_table(self, meta, c):
+        return ast.Table(span=self._span(meta), name=c[0], type="", type_span=self._span(meta),
+                         entries=tuple(c[1:]), mode="extend")
+
+    def bys_silent(self, meta, c):
+        return ("silent", tuple(c))
+
+    def bystanders_decl(self, meta, c):
+        silent = tuple(p for x in c if isinstance(x, tuple) for p in x[1])
+        items = tuple(x for x in c if not isinstance(x, tuple))
+        return ast.Bystanders(span=self._span(meta), free=False, items=items, silent=silent)
+
+    def bystanders_free(self, meta, c):
+        return ast.Bystanders(span=self._span(meta), free=True)
+
     # -- simulators ------------------------------------------------------------------------------
     def quant(self, meta, c):
         return str(c[0])
@@ -424,7 +470,8 @@ class _ToAst(Transformer):
     def extend_feature(self, meta, c):
         labels = tuple(x for x in c[1:] if isinstance(x, ast.Label))
         cases = tuple(x for x in c[1:] if isinstance(x, ast.Case))
-        return ast.ExtendFeature(span=self._span(meta), path=c[0], labels=labels, cases=cases)
+        other = next((x for x in c[1:] if isinstance(x, ast.Otherwise)), None)
+        return ast.ExtendFeature(span=self._span(meta), path=c[0], labels=labels, cases=cases, otherwise=other)
 
     def extend_dynamic(self, meta, c):
         return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(c[1:]), mode="extend")
@@ -442,7 +489,13 @@ class _ToAst(Transformer):
         if isinstance(x, ast.NodeDecl):
             return ast.NodeDecl(span=x.span, name=x.name, parent=x.parent, tags=x.tags, items=x.items,
                                 mode="override")
-        return ast.Dynamic(span=x.span, name=x.name, items=x.items, mode="override")
+        if isinstance(x, ast.Table):
+            return ast.Table(span=x.span, name=x.name, type=x.type, type_span=x.type_span, entries=x.entries,
+                             mode="override")
+        if isinstance(x, ast.Bystanders):
+            return ast.Bystanders(span=x.span, free=x.free, items=x.items, silent=x.silent, mode="override")
+        return ast.Dynamic(span=x.span, name=x.name, items=x.items, mode="override", weight=x.weight,
+                           weight_span=x.weight_span)
 
     # -- expressions -----------------------------------------------------------------------------
     def number(self, meta, c):

@@ -21,6 +21,7 @@ from .exprs import build, build_region, walk
 from .functions import direction_in_band, v_angle, v_norm, v_normalize
 from . import regions as R
 from .scene import build_scene
+from . import sampler_truth as T
 
 MAX_ATTEMPTS = 200
 MAX_PASSES = 6
@@ -91,12 +92,13 @@ class _Label:
 
 
 class _Feature:
-    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain")
+    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain", "otherwise")
 
     def __init__(self, f):
         self.key, self.attr, self.name, self.type, self.given = f["key"], f["attr"], f["name"], f["type"], f["given"]
         self.is_dir, self.is_int = f["type"] == "dir", f["type"] == "int"
         self.plain = not (self.is_dir or self.is_int)
+        self.otherwise = f.get("otherwise") or {"kind": "reject"}
         labels = [_Label(lab) for lab in f["labels"]]
         self.cases = {}
         for k, idxs in f["cases"].items():
@@ -170,7 +172,7 @@ class _Block:
     def __init__(self, b, model):
         self.name, self.weight = b["name"], b["weight"]
         self.conds = b["conds"]
-        self.roles = b["roles"]
+        self.roles = T.compile_filters([dict(r) for r in b["roles"]])  # copies: the IR stays as hashed
         self.lets = [(l["name"], build(l["expr"])) for l in b["lets"]]
         self.constraints = [_Constraint(c, model) for c in b["constraints"]]
         self.variants = [_Block(v, model) for v in b["variants"]]
@@ -182,6 +184,7 @@ class _Model:
     def __init__(self, name, dm):
         self.name = name
         self.span = dm["span"]
+        self.weight = float(dm.get("weight", 1.0))
         self.block = _Block(dm["block"], name)
         self.relations = [_Block(r, name) for r in dm["relations"]]
         if not any(r.name == "none" for r in self.relations):
@@ -205,7 +208,9 @@ class Sampler:
         self.pools = {k: set(v["nodes"]) for k, v in ir["pools"].items()}
         self.dmin, self.dmax = tuple(ir["domain"]["min"]), tuple(ir["domain"]["max"])
         self.sim_rules = ir["simulators"]
+        self.bystanders = T.Bystanders(ir.get("bystanders"), _Block)
         self._feasible_cache: dict = {}
+        self._weights_cache: dict = {}
 
     # ---- the parse tree --------------------------------------------------------------------------
     def _expand(self, draw):
@@ -294,7 +299,11 @@ class Sampler:
             result = self._dynamics(objs, ctx, failures)
             if result is not None:
                 chosen, changed = result
-                reassigned = self._relabel(objs, changed, ctx)
+                silent = self.bystanders.silenced(self, [o for o in objs if o.is_object], chosen["roles"])
+                reassigned = T.relabel(objs, changed, ctx, silent)
+                if isinstance(reassigned, str):
+                    self._fail(failures, "labelling the moved values", chosen["model"].span, reassigned)
+                    continue
                 return build_scene(self, tree=tree, objs=objs, chosen=chosen, ctx=ctx, seed=seed, index=index,
                                    attempts=attempt, reassigned=reassigned)
         raise self._exhausted(failures, seed, index)
@@ -318,13 +327,16 @@ class Sampler:
             self._fail(failures, "choosing a dynamic model", None,
                        f"{len(objects)} object(s): no dynamic model has enough objects")
             return None
-        model = feasible[min(len(feasible) - 1, int(draw() * len(feasible)))]
+        cum, total = self._model_weights(feasible)
+        model = feasible[_pick(cum, total, draw())]
         variants: list[str] = []
         blocks = self._choose_variants(model.block, draw, variants)
-        rels = rel_ok[model.name]
-        cum, total = _cumulate([r.weight for r in rels])
-        relation = rels[_pick(cum, total, draw())]
-        roles = self._assign(model.block.roles + relation.roles, objects, draw)
+        cast = T.cast(self, model, rel_ok[model.name], objects, draw)
+        if cast is None:
+            self._fail(failures, f"choosing the roles of {model.name}", model.span,
+                       "no objects pass the roles' filters")
+            return None
+        relation, roles = cast
         blocks += self._choose_variants(relation, draw, variants)
         active = self._with_whens(blocks, relation.name, set(variants))
         ctx.roles = roles
@@ -336,6 +348,20 @@ class Sampler:
         ctx.lets = lets
         constraints = [c for b in active for c in b.constraints]
         changed: set = set()
+        if self._solve(constraints, ctx, changed, failures, model.name) is not None:
+            return None
+        if self.bystanders.apply(self, objects, roles, ctx, changed, failures) is not None:
+            return None
+        why = self._place(objects, set(roles.values()), ctx, changed, failures)
+        if why is not None:
+            self._fail(failures, f"placing the objects of {model.name}", model.span, why)
+            return None
+        chosen = {"model": model, "variants": variants, "relation": relation.name, "roles": roles,
+                  "constraints": constraints}
+        return chosen, changed
+
+    def _solve(self, constraints, ctx, changed, failures, where):
+        """Apply constraints in passes until all hold; a reason string (also recorded) if they cannot."""
         for _ in range(MAX_PASSES):
             clean = True
             for c in constraints:
@@ -345,23 +371,22 @@ class Sampler:
                 clean = False
                 why = self._apply(c, vals, ctx, changed)
                 if why is not None:
-                    self._fail(failures, f"{c.kind} of {model.name}", c.span, why)
-                    return None
+                    self._fail(failures, f"{c.kind} of {where}", c.span, why)
+                    return why
             if clean:
-                break
-        else:
-            for c in constraints:
-                if not holds(c.kind, [op.fn(ctx) for op in c.ops], [op.fixed for op in c.ops], c.params):
-                    self._fail(failures, f"{c.kind} of {model.name}", c.span,
-                               "constraints kept undoing each other")
-                    return None
-        why = self._place(objects, set(roles.values()), ctx, changed)
-        if why is not None:
-            self._fail(failures, f"placing the objects of {model.name}", model.span, why)
-            return None
-        chosen = {"model": model, "variants": variants, "relation": relation.name, "roles": roles,
-                  "constraints": constraints}
-        return chosen, changed
+                return None
+        for c in constraints:
+            if not holds(c.kind, [op.fn(ctx) for op in c.ops], [op.fixed for op in c.ops], c.params):
+                self._fail(failures, f"{c.kind} of {where}", c.span, "constraints kept undoing each other")
+                return "constraints kept undoing each other"
+        return None
+
+    def _model_weights(self, feasible):
+        key = tuple(m.name for m in feasible)
+        hit = self._weights_cache.get(key)
+        if hit is None:
+            hit = self._weights_cache[key] = _cumulate([m.weight for m in feasible])
+        return hit
 
     def _feasible(self, objects):
         """The models (and their relations) that this scene's objects can cast; cached by the mix of
@@ -407,19 +432,8 @@ class Sampler:
         return hit != c["negate"]
 
     def _assign(self, roles, objects, draw, dry=False):
-        """Distinct objects for the roles, drawn at random; None if the scene has too few."""
-        out = {}
-        used = set()
-        order = sorted(roles, key=lambda r: len(self.pools.get(r["pool"], ())))
-        for r in order:
-            pool = self.pools.get(r["pool"], set())
-            cands = [o for o in objects if o.symbol in pool and o.id not in used]
-            if not cands:
-                return None
-            o = cands[0] if dry else cands[min(len(cands) - 1, int(draw() * len(cands)))]
-            used.add(o.id)
-            out[r["name"]] = o
-        return out
+        """Distinct objects for the roles (see :func:`tpadsl.sampler_truth.assign`)."""
+        return T.assign(self.pools, roles, objects, draw, dry)
 
     # ---- applying one constraint -----------------------------------------------------------------
     def _apply(self, c: _Constraint, vals, ctx, changed) -> str | None:
@@ -567,7 +581,7 @@ class Sampler:
         return None
 
     # ---- placement -------------------------------------------------------------------------------
-    def _place(self, objects, anchored, ctx, changed) -> str | None:
+    def _place(self, objects, anchored, ctx, changed, failures=None) -> str | None:
         placed = []
         for o in objects:
             if o in anchored:
@@ -582,8 +596,12 @@ class Sampler:
                 placed.append(o)
                 continue
             f = o.plan.by_key[o.plan.pos_key]
+            bystander = not self.bystanders.free and o.symbol in self.pools.get(self.bystanders.pool, ())
             for _ in range(PLACE_TRIES):
                 o.labels[f.key], o.values[f.key] = self._redraw_labelled(o, f, ctx)
+                if bystander and self.bystanders.apply_one(self, o, ctx, changed, {} if failures is None
+                                                           else failures) is not None:
+                    continue
                 if self._fits(o, placed) is None:
                     break
             else:
@@ -602,27 +620,6 @@ class Sampler:
             if all(abs(p[i] - pq[i]) < (s[i] + sq[i]) * 0.5 - eps for i in range(3)):
                 return f"{o.id} overlaps {q.id}"
         return None
-
-    # ---- labels for moved values ---------------------------------------------------------------------
-    def _relabel(self, objs, changed, ctx):
-        by_id = {o.id: o for o in objs}
-        out = []
-        for oid, key in sorted(changed):
-            o = by_id[oid]
-            f = o.plan.by_key[key]
-            ctx.feats = o.values
-            labs = f.case(o)[0]
-            v = o.values[key]
-            cur = o.labels[key]
-            if any(lab.name == cur and lab.region(ctx).contains(v) for lab in labs):
-                continue
-            regions = [(lab.name, lab.region(ctx)) for lab in labs]
-            inside = [n for n, r in regions if r.contains(v)]
-            new = inside[0] if inside else min(regions, key=lambda nr: nr[1].distance(v))[0]
-            if new != cur:
-                o.labels[key] = new
-                out.append({"object": oid, "feature": key, "from": cur, "to": new})
-        return out
 
 
 def _with(vec, i, x):

@@ -140,8 +140,9 @@ class Lexicon:
             objs = tuple(roles[r] for r in declared[1:])
             rel_objs = tuple(v for r, v in roles.items() if r not in declared)
             rel = dyn.get("relation")
-            if rel:
-                rwords = self.relations.get(rel)
+            if rel:  # the model's own words for the relation first (`relation to "onto"` in the model)
+                own = ((self.ir.get("dynamics") or {}).get(model) or {}).get("relation_words") or {}
+                rwords = tuple(own.get(rel) or ()) or self.relations.get(rel)
                 if rwords:
                     relation = Word(kind="relation", words=rwords, ref={"relation": rel, "dynamic": model})
                 else:
@@ -160,7 +161,12 @@ class Lexicon:
                 if e is None:
                     continue
                 label = fv.get("label")
+                if label is None:  # unlabelled (otherwise unlabelled, a bystander's motion): never said
+                    continue
                 words = e["words"].get(label)
+                if words is None and "+" in label:  # a derived label "Up+Left": "upwards and to the left"
+                    parts = [e["words"].get(p) for p in label.split("+")]
+                    words = (" and ".join(p[0] for p in parts),) if all(parts) else None
                 ref = {"object": node["id"], "feature": key, "label": label}
                 if not words and e["kind"] == "noun" and isinstance(fv.get("value"), str):
                     words = self.meshes.get(fv["value"])

@@ -24,6 +24,7 @@ class FeatDef:
     labels: list  # ast.Label, for non-dependent features
     cases: list  # ast.Case, for dependent features
     prefix: str
+    otherwise: object = None  # ast.Otherwise from an `extend feature`, overriding the declaration's
 
 
 @dataclass(slots=True)
@@ -89,6 +90,7 @@ class Context:
         self.consts: dict[str, dict] = {}
         self.nodes: dict[str, NodeInfo] = {}
         self.flattening: list[str] = []
+        self.tables: dict = {}  # table name -> {"t", "entries"} (expression scope), see tpadsl.tables
         # False once a symbol of the productions is unknown: reachability and object counts are
         # then unreliable, and the checks built on them would only repeat that error.
         self.symbols_complete = True

@@ -9,7 +9,9 @@ from ..loader import Definitions, Loader
 from ..version import __version__
 from . import lexicon, names, nodes, productions, simulators
 from .context import Context
+from ..tables import check_lookups, compile_tables
 from .dynamics import compile_dynamics
+from .truth import compile_bystanders
 from .program import IR_VERSION, Program, ir_hash
 
 
@@ -59,14 +61,17 @@ def _compile(defs: Definitions, sink: ErrorSink) -> Program:
 def run_passes(ctx: Context) -> dict:
     """Every pass, in order, over ``ctx``; the IR (without its hash)."""
     names.resolve_constants(ctx)
+    tables, ctx.tables = compile_tables(ctx)
     for name in ctx.d.nodes:
         nodes.flatten(ctx, name)
     nodes.feature_extensions(ctx)
     node_ir = {name: nodes.node_ir(ctx, info) for name, info in ctx.nodes.items()}
+    check_lookups(node_ir, ctx.sink)
     start, symbols, counts = productions.productions(ctx)
     pools = productions.pools(ctx, counts)
     domain = names.domain(ctx)
     dynamics = compile_dynamics(ctx, pools)
+    bystanders = compile_bystanders(ctx, pools)
     lex = lexicon.lexicon(ctx, dynamics)
     sims = simulators.simulators(ctx)
     g = ctx.d.grammar
@@ -83,6 +88,8 @@ def run_passes(ctx: Context) -> dict:
         "nodes": {k: v for k, v in node_ir.items() if k in symbols or "abstract" in v["tags"]},
         "pools": pools,
         "dynamics": dynamics,
+        "bystanders": bystanders,
+        "tables": tables,
         "lexicon": lex,
         "simulators": sims,
     }

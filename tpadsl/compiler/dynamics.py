@@ -19,6 +19,7 @@ from ..exprs import Scope, _Fail, build_region, evaluate, is_const, is_random, r
 from ..loader import lookup
 from ..span import Span
 from .context import Ambiguous
+from .truth import check_static_operands, model_extras, role_filters
 
 
 def compile_dynamics(comp, pools) -> dict:
@@ -74,7 +75,7 @@ class _DynamicCompiler:
             self._feasible(block["roles"] + rel["roles"], rel["_span"], f"relation '{rel['name']}' of {self.key}")
             del rel["_span"]
         return {"name": self.key, "span": str(decl.span), "block": block, "relations": relations,
-                "min_objects": len(block["roles"])}
+                "min_objects": len(block["roles"]), **model_extras(self, decl, items)}
 
     # ---- blocks --------------------------------------------------------------------------------
     def _block(self, blk, items, *, roles, lets, top, in_relation):
@@ -105,7 +106,10 @@ class _DynamicCompiler:
                     continue
                 pool = self._pool(it)
                 roles[it.name] = self._role_resolver(it)
-                out["roles"].append({"name": it.name, "pool": pool, "span": str(it.span)})
+                role = {"name": it.name, "pool": pool, "span": str(it.span)}
+                if it.filters and pool in self.pools:
+                    role["where"] = role_filters(self, it, self.pools[pool]["nodes"])
+                out["roles"].append(role)
         scope_lets = dict(lets)
         for it in items:
             if isinstance(it, ast.Let):
@@ -141,6 +145,8 @@ class _DynamicCompiler:
                 c = self._constraint(it, self._scope(roles, scope_lets))
                 if c is not None:
                     out["constraints"].append(c)
+            elif isinstance(it, ast.RelationWords) and not top:
+                self.sink.add(TpaTypeError("relation words are declared at the top of a dynamic model", it.span))
             elif isinstance(it, ast.Block):
                 if it.kind == "relation":
                     if not top:
@@ -180,7 +186,7 @@ class _DynamicCompiler:
         if key is not None and key in self.pools:
             return key
         self.sink.add(TpaNameError(f"unknown object pool '{p}' for role '{role.name}'", role.pool_span,
-                                   hint=did_you_mean(p, self.pools) or "pools: target, collision, any or a node name"))
+                                   hint=did_you_mean(p, self.pools) or "pools: target, collision, any, movable or a node name"))
         return p
 
     def _role_resolver(self, role: ast.Role):
@@ -221,6 +227,7 @@ class _DynamicCompiler:
                 _fail(sink, TpaTypeError(f"'{'.'.join(parts[:2])}' means different features for different objects "
                                          f"of role '{role.name}'", span))
             return keys.pop()
+        resolver.pool = pool if known else None
         return resolver
 
     def _feasible(self, roles, span, what):
@@ -312,6 +319,7 @@ class _DynamicCompiler:
         if not self._check_types(it, kind, ops):
             return None
         self._check_feasible(it, kind, ops, params)
+        check_static_operands(self, ops, {n: getattr(r, "pool", None) for n, r in scope.roles.items()})
         for o in ops:
             del o["_ast"]
         return {"kind": it.kind, "span": str(it.span), "operands": ops, "params": params}

@@ -11,6 +11,7 @@ from ..errors import TpaCycleError, TpaNameError, TpaTypeError, TpaUnsatisfiable
 from ..exprs import Scope, is_random, resolve, walk
 from ..loader import lookup
 from .context import FEATURE_TYPES, FeatDef, NodeInfo, label_names
+from .truth import otherwise_ir
 
 NODE_TAGS = {"abstract", "target", "collision", "static", "environment", "render"}
 
@@ -120,6 +121,8 @@ def feature_extensions(ctx):
                                                "'when LABEL {{ ... }}' blocks", ext.span))
                 g.labels = g.labels + list(ext.labels)
                 g.cases = g.cases + list(ext.cases)
+                if ext.otherwise is not None:
+                    g.otherwise = ext.otherwise
 
 
 def node_ir(ctx, info: NodeInfo) -> dict:
@@ -171,7 +174,7 @@ def _feature_ir(ctx, info: NodeInfo, f: FeatDef):
         ctx.sink.add(TpaTypeError(f"feature '{f.key}' depends on '{d.given}': put its labels in "
                                    "'when LABEL { ... }' blocks", f.labels[0].span))
     scope = Scope(consts=ctx.const_scope(f.prefix), features=lambda parts: ctx.local(info, parts, f),
-                  feature_names=info.names, where="feature value")
+                  feature_names=info.names, tables=ctx.tables, where="feature value")
     labels, cases = [], {}
     bad_case = False
     groups = [(None, f.labels)] if not f.cases else [(c, c.labels) for c in f.cases]
@@ -222,7 +225,8 @@ def _feature_ir(ctx, info: NodeInfo, f: FeatDef):
                 f"feature '{f.key}' gives no labels when '{given}' is {', '.join(missing)}", d.span,
                 hint="add 'when " + ", ".join(missing) + " { ... }' or an 'else' block"))
     fir = {"key": f.key, "attr": f.attr, "name": d.name, "title": d.title, "type": d.type, "unit": d.unit,
-           "given": given, "span": str(d.span), "labels": labels, "cases": cases}
+           "given": given, "span": str(d.span), "labels": labels, "cases": cases,
+           "otherwise": otherwise_ir(ctx, f.otherwise or d.otherwise, [lab["name"] for lab in labels], f.key)}
     return fir, deps
 
 

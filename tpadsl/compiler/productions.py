@@ -187,6 +187,8 @@ def pools(ctx, counts):
     members = sorted(set(pools["target"]["nodes"]) | set(pools["collision"]["nodes"]),
                      key=list(ctx.nodes).index)
     pools["any"] = {"nodes": members, "max": _inf_json(sum(counts.get(n, 0) for n in members))}
+    movable = [n for n in members if "static" not in ctx.nodes[n].tags]
+    pools["movable"] = {"nodes": movable, "max": _inf_json(sum(counts.get(n, 0) for n in movable))}
     for n in pools["any"]["nodes"]:
         if n not in pools and n in counts:
             pools[n] = {"nodes": [n], "max": _inf_json(counts.get(n, 0))}

@@ -1,0 +1,130 @@
+"""The parts of sampling that keep a scene true to its labels (issue 11), used by
+:class:`tpadsl.sampler.Sampler`: roles drawn through their filters, relations redrawn among those
+the filters allow, the bystanders' declaration, and the labels of moved values (never "the
+nearest": see :mod:`tpadsl.labels`)."""
+
+from __future__ import annotations
+
+from . import labels as L
+
+
+def compile_filters(roles: list) -> list:
+    """Each IR role with ``_where``: [(feature key, labels, negate)] (empty when unfiltered)."""
+    for r in roles:
+        r["_where"] = [(w["feature"], frozenset(w["labels"]), w["negate"]) for w in r.get("where", ())]
+    return roles
+
+
+def passes(obj, where) -> bool:
+    for key, labs, negate in where:
+        if (obj.labels.get(key) in labs) == negate:
+            return False
+    return True
+
+
+def assign(pools, roles, objects, draw, dry=False):
+    """Distinct objects for the roles, drawn at random among those in the pool that pass the
+    role's filters (ignored when ``dry``: a check of the object kinds alone); None if too few."""
+    out, used = {}, set()
+    for r in sorted(roles, key=lambda r: len(pools.get(r["pool"], ()))):
+        pool = pools.get(r["pool"], ())
+        where = () if dry else r.get("_where", ())
+        cands = [o for o in objects if o.symbol in pool and o.id not in used and (not where or passes(o, where))]
+        if not cands:
+            return None
+        o = cands[0] if dry else cands[min(len(cands) - 1, int(draw() * len(cands)))]
+        used.add(o.id)
+        out[r["name"]] = o
+    return out
+
+
+def cast(sampler, model, rels, objects, draw):
+    """(relation block, roles) drawn by weight among the relations whose roles this scene's
+    objects fill, filters included; None when none can be filled."""
+    from .sampler import _cumulate, _pick
+    rels = list(rels)
+    while rels:
+        cum, total = _cumulate([r.weight for r in rels])
+        if total <= 0:
+            return None
+        i = _pick(cum, total, draw())
+        roles = assign(sampler.pools, model.block.roles + rels[i].roles, objects, draw)
+        if roles is not None:
+            return rels[i], roles
+        del rels[i]
+    return None
+
+
+def relabel(objs, changed, ctx, silent) -> list | str:
+    """The ``reassigned`` entries for the moved values (labels updated in place), or a string saying
+    which value lies in no label of a feature that rejects it. ``silent``: {(object id, key)} whose
+    label becomes None (bystanders' motion)."""
+    by_id = {o.id: o for o in objs}
+    out = []
+    for oid, key in sorted(changed):
+        if (oid, key) in silent:
+            continue
+        o = by_id[oid]
+        f = o.plan.by_key[key]
+        ctx.feats = o.values
+        labs = f.case(o)[0]
+        cur = o.labels[key]
+        new = L.choose(o.values[key], cur, [(lab.name, lab.region(ctx)) for lab in labs], f.otherwise)
+        if new is L.REJECT:
+            return f"{oid}.{key} = {o.values[key]!r} lies in no label ({L.describe(f.otherwise)})"
+        if new != cur:
+            o.labels[key] = new
+            out.append({"object": oid, "feature": key, "from": cur, "to": new})
+    for oid, key in sorted(silent):
+        o = by_id[oid]
+        if o.labels[key] is not None:
+            out.append({"object": oid, "feature": key, "from": o.labels[key], "to": None})
+            o.labels[key] = None
+    return out
+
+
+class Bystanders:
+    """The IR's ``bystanders`` declaration, prepared: constraints applied to each object without a
+    role whose node is in the pool (movable objects), with role name ``it``."""
+
+    def __init__(self, ir: dict | None, block_cls, model_name="bystanders"):
+        ir = ir or {"free": True}
+        self.free = ir.get("free", True)
+        self.block = None if self.free else block_cls(ir["block"], model_name)
+        self.pool = ir.get("pool", "movable")
+        self.silent = tuple(ir.get("silent", ()))
+
+    def apply(self, sampler, objects, roles, ctx, changed, failures):
+        """Apply the declaration to every bystander; a reason string when it cannot hold."""
+        if self.free:
+            return None
+        saved = ctx.roles, ctx.memo, ctx.lets
+        role_ids = {o.id for o in roles.values()}
+        pool = sampler.pools.get(self.pool, ())
+        try:
+            for o in objects:
+                if o.id not in role_ids and o.symbol in pool:
+                    why = self.apply_one(sampler, o, ctx, changed, failures)
+                    if why:
+                        return why
+        finally:
+            ctx.roles, ctx.memo, ctx.lets = saved
+        return None
+
+    def apply_one(self, sampler, o, ctx, changed, failures):
+        saved = ctx.roles, ctx.memo, ctx.lets
+        ctx.roles, ctx.memo = {"it": o}, {}
+        ctx.lets = {name: fn for name, fn in self.block.lets}
+        try:
+            return sampler._solve(self.block.constraints, ctx, changed, failures, "bystanders")
+        finally:
+            ctx.roles, ctx.memo, ctx.lets = saved
+
+    def silenced(self, sampler, objects, roles):
+        """{(object id, key)} of the silenced features of the bystanders."""
+        if self.free or not self.silent:
+            return set()
+        role_ids = {o.id for o in roles.values()}
+        pool = sampler.pools.get(self.pool, ())
+        return {(o.id, k) for o in objects if o.id not in role_ids and o.symbol in pool for k in self.silent
+                if k in o.values}
