@@ -319,7 +319,7 @@ class _ToAst(Transformer):
         return ast.Case(span=self._span(meta), parents=None, labels=tuple(c))
 
     def weight(self, meta, c):
-        return ("weight", _num(c[0], self.file))
+        return ("weight", _num(c[0], self.file), self._span(meta))
 
     def label_decl(self, meta, c):
         name = str(c[0])
@@ -341,7 +341,7 @@ class _ToAst(Transformer):
         weight = span = None
         rest = c[1:]
         if rest and isinstance(rest[0], tuple) and rest[0][0] == "weight":
-            weight, span, rest = rest[0][1], self._span(meta), rest[1:]
+            weight, span, rest = rest[0][1], rest[0][2], rest[1:]
         return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(rest), weight=weight, weight_span=span)
 
     def role_decl(self, meta, c):

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import TpaNameError, TpaTypeError, did_you_mean
+from .errors import TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean
 from .exprs import Scope, resolve, walk
 from .span import Span
 
@@ -87,7 +87,7 @@ def check_lookups(node_ir: dict, sink) -> None:
                     values = set().union(*[_strings(x["expr"]) for x in src["labels"] if x["expr"] is not None])
                     missing = sorted(values - set(node["entries"]))
                     if missing:
-                        sink.add(TpaNameError(
+                        sink.add(TpaUnsatisfiableError(
                             f"table '{node['table']}' has no entry for {', '.join(repr(m) for m in missing)}, a value "
                             f"of {n['name']}.{src['key']}", _span(lab["span"]),
                             hint="add it (for shapes: `tpadsl assets extents ID ...`)"))
