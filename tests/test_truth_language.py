@@ -61,7 +61,7 @@ lexicon { verb ROLL "roll"  verb REST "rest"  relation to "to" }
 '''
 
 
-def _prog(policy="otherwise derive 1", bystanders=""):
+def _prog(policy="otherwise derive 2", bystanders=""):
     return compile_source(BASE.replace("DIRECTION_POLICY", policy).replace("BYSTANDERS", bystanders))
 
 
@@ -106,11 +106,7 @@ def test_relation_words_of_a_model():
 
 
 def test_derived_labels_name_the_nearest_labels():
-    """[1, 0.6, 0] is 59 deg from up: in neither Up (20) nor Side (80-100): derive 1 -> the nearest, Side."""
-    for sc in _scenes(_prog("otherwise derive 1"), 100):
-        if sc["dynamic"]["model"] == "ROLL":
-            rec = _node(sc, sc["dynamic"]["roles"]["sub"])["attributes"]["Motion"]["direction"]
-            assert rec["label"] == "Side"
+    """[1, 0.6, 0] is 59 deg from up: in neither Up (20) nor Side (80-100): "Side+Up", nearest first."""
     labs = {_node(sc, sc["dynamic"]["roles"]["sub"])["attributes"]["Motion"]["direction"]["label"]
             for sc in _scenes(_prog("otherwise derive 2"), 100) if sc["dynamic"]["model"] == "ROLL"}
     assert labs == {"Side+Up"}

@@ -32,9 +32,9 @@ def otherwise_ir(ctx, o: ast.Otherwise | None, labels: list[str], key: str) -> d
     if len(set(o.of)) != len(o.of):
         ctx.sink.add(TpaNameError("a label is named twice after 'of'", o.span))
     basis = list(o.of) or names
-    if o.n < 1:
-        ctx.sink.add(TpaTypeError("'otherwise derive' needs a count of labels, at least 1 (e.g. 'derive 2')",
-                                  o.span))
+    if o.n < 2:  # one label would be "the nearest", which is not true of the value
+        ctx.sink.add(TpaTypeError("'otherwise derive' needs a count of labels, at least 2 (e.g. 'derive 2'): one "
+                                  "would be the nearest label, which the value is not in", o.span))
     elif o.n > len(basis):
         ctx.sink.add(TpaUnsatisfiableError(f"'otherwise derive {o.n}' names more labels than the {len(basis)} "
                                            "it derives from", o.span))
