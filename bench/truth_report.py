@@ -5,6 +5,9 @@ per scene (mean, max) and how many label values the checker could not bound.
 
     python bench/truth_report.py [--n 2000] [--seed 0] [--grammar FILE] [--examples 3]
 
+A baseline tree (before the module split) is reported with its own code:
+``PYTHONPATH=OLD_TREE python bench/truth_report.py --grammar OLD_TREE/grammar/tpa_net.tpa``.
+
 Exit status 0 when no violation was found, 1 otherwise (so it can gate a run).
 """
 
@@ -24,29 +27,33 @@ from truth_check import truth_check  # noqa: E402
 CATEGORIES = ("label", "position", "sunk", "floating", "relation", "role", "static", "bystander")
 
 
+def _old_layout() -> bool:
+    """Whether the tpadsl imported is from before the module split (to report a baseline tree)."""
+    import importlib.util
+    return importlib.util.find_spec("tpadsl.compile") is not None
+
+
 def _load(grammar):
-    try:
-        from tpadsl.workflow import load_program  # after the module split
-        return load_program(grammar)
-    except ImportError:
+    if _old_layout():
         from tpadsl.compile import compile_file
         return compile_file(grammar)
+    from tpadsl.workflow import load_program
+    return load_program(grammar)
 
 
 def _sampler(program, grammar):
-    try:
-        from tpadsl.sampler import Sampler
-    except ImportError:
+    if _old_layout():
         from tpadsl.sample import Sampler
+    else:
+        from tpadsl.sampler import Sampler
     return Sampler(program, source=grammar)
 
 
 def _default_grammar():
-    try:
-        from tpadsl.workflow import default_grammar
-        return default_grammar()
-    except ImportError:
+    if _old_layout():
         return str(HERE.parent / "grammar" / "tpa_net.tpa")
+    from tpadsl.workflow import default_grammar
+    return default_grammar()
 
 
 def main(argv=None) -> int:
@@ -59,7 +66,7 @@ def main(argv=None) -> int:
     grammar = a.grammar or _default_grammar()
     program = _load(grammar)
     sampler = _sampler(program, grammar)
-    found, scenes_with, examples = Counter(), Counter(), {}
+    found, scenes_with, examples, checked = Counter(), Counter(), {}, Counter()
     attempts, failed, unchecked = [], 0, 0
     t0 = time.perf_counter()
     for i in range(a.n):
@@ -70,7 +77,7 @@ def main(argv=None) -> int:
             examples.setdefault("sample failure", []).append(f"scene {i}: {e}")
             continue
         attempts.append(scene["attempts"])
-        v, u = truth_check(scene, program.ir)
+        v, u = truth_check(scene, program.ir, checked)
         unchecked += u
         for cat in {c for c, _ in v}:
             scenes_with[cat] += 1
@@ -81,7 +88,7 @@ def main(argv=None) -> int:
     dt = time.perf_counter() - t0
     print(f"truth report: {a.n} scenes of {grammar} (seed {a.seed}), {dt:.1f} s")
     for cat in CATEGORIES:
-        print(f"  {cat:<10} {found[cat]:6d} violations in {scenes_with[cat]:5d} scenes")
+        print(f"  {cat:<10} {found[cat]:6d} violations in {scenes_with[cat]:5d} scenes  ({checked[cat]:6d} checked)")
     n_ok = len(attempts)
     if n_ok:
         print(f"  attempts per scene: mean {sum(attempts) / n_ok:.2f}, max {max(attempts)}")

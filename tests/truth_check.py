@@ -519,8 +519,24 @@ def check_static(scene, things, out):
             out.append(("static", f"static {e['object']}.{e['feature']} was relabelled by a constraint"))
 
 
-def truth_check(scene, ir):
-    """(violations, unchecked): violations as (category, message); unchecked: labels not bounded."""
+def _coverage(scene, things, bystanders, counts):
+    """How many statements of each kind the checks looked at (for reports)."""
+    dyn = scene.get("dynamic") or {}
+    counts["label"] += sum(len(fs) for n in _walk(scene["tree"], {}).values()
+                           for fs in (n.get("attributes") or {}).values())
+    counts["position"] += sum(1 for t in things.values() if t.pos_label in ("OnGround", "InSky"))
+    counts["sunk"] += len(things)
+    counts["floating"] += sum(1 for t in things.values() if t.pos_label == "OnGround") + len(bystanders)
+    counts["relation"] += int(dyn.get("relation") in ("from", "to") and dyn.get("model") in MUST_MOVE) + \
+        int(dyn.get("model") == "PUSH")
+    counts["role"] += len(dyn.get("roles") or {})
+    counts["static"] += sum(1 for c in dyn.get("constraints", []) for op in c.get("operands", []) if op.get("ref"))
+    counts["bystander"] += len(bystanders)
+
+
+def truth_check(scene, ir, counts=None):
+    """(violations, unchecked): violations as (category, message); unchecked: labels not bounded.
+    ``counts`` (a Counter), when given, gains how many statements of each category were checked."""
     out = []
     nodes = _walk(scene["tree"], {})
     things = {o["id"]: Thing(o, nodes.get(o["id"], {})) for o in scene.get("objects", [])}
@@ -538,6 +554,8 @@ def truth_check(scene, ir):
     check_relations(scene, things, out)
     check_roles(scene, ir, nodes, things, out)
     check_static(scene, things, out)
+    if counts is not None:
+        _coverage(scene, things, bystanders, counts)
     return out, unchecked
 
 

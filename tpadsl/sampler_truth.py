@@ -42,17 +42,24 @@ def cast(sampler, model, rels, objects, draw):
     """(relation block, roles) drawn by weight among the relations whose roles this scene's
     objects fill, filters included; None when none can be filled."""
     from .sampler import _cumulate, _pick
-    rels = list(rels)
+    key = id(rels)
+    hit = _CUM.get(key)
+    if hit is None or hit[0] is not rels:
+        hit = _CUM[key] = (rels, _cumulate([r.weight for r in rels]))
+    cum, total = hit[1]
     while rels:
-        cum, total = _cumulate([r.weight for r in rels])
         if total <= 0:
             return None
         i = _pick(cum, total, draw())
         roles = assign(sampler.pools, model.block.roles + rels[i].roles, objects, draw)
         if roles is not None:
             return rels[i], roles
-        del rels[i]
+        rels = rels[:i] + rels[i + 1:]           # redraw among the others
+        cum, total = _cumulate([r.weight for r in rels])
     return None
+
+
+_CUM: dict = {}  # id(relation list) -> (the list, its cumulative weights): the lists are cached per object mix
 
 
 def relabel(objs, changed, ctx, silent) -> list | str:
@@ -93,6 +100,7 @@ class Bystanders:
         self.block = None if self.free else block_cls(ir["block"], model_name)
         self.pool = ir.get("pool", "movable")
         self.silent = tuple(ir.get("silent", ()))
+        self.lets = {} if self.free else {name: fn for name, fn in self.block.lets}
 
     def apply(self, sampler, objects, roles, ctx, changed, failures):
         """Apply the declaration to every bystander; a reason string when it cannot hold."""
@@ -113,8 +121,7 @@ class Bystanders:
 
     def apply_one(self, sampler, o, ctx, changed, failures):
         saved = ctx.roles, ctx.memo, ctx.lets
-        ctx.roles, ctx.memo = {"it": o}, {}
-        ctx.lets = {name: fn for name, fn in self.block.lets}
+        ctx.roles, ctx.memo, ctx.lets = {"it": o}, {}, self.lets
         try:
             return sampler._solve(self.block.constraints, ctx, changed, failures, "bystanders")
         finally:
