@@ -181,14 +181,18 @@ class SimulatorWarpMpm(Simulator):
 def _asset_particles(obj, scene, h: float, density: float):
     """(positions [m], volumes [m^3], rest surface (V, F)) of an object from tpadsl.assets."""
     from tpadsl.assets import AssetError, prepare_object
+    from tpadsl.assets.errors import MeshDegenerateError
 
     try:
-        ps = prepare_object(obj, scene=scene, kind="particles", spacing=h, density=density).artefact
+        try:
+            ps = prepare_object(obj, scene=scene, kind="particles", spacing=h, density=density).artefact
+        except MeshDegenerateError:  # thinner than the spacing (a small flat torus): see below
+            ps = None
         surf = prepare_object(obj, scene=scene, kind="surface").artefact
     except AssetError as exc:
         raise BackendError(f"warp-mpm: object {obj.get('id')!r}: {exc}") from exc
-    x = np.asarray(ps.positions, np.float64)
-    vol = np.asarray(ps.volumes, np.float64)
+    x = np.asarray(ps.positions if ps is not None else np.zeros((0, 3)), np.float64)
+    vol = np.asarray(ps.volumes if ps is not None else np.zeros(0), np.float64)
     if len(x) == 0:           # thinner than the spacing: one particle carrying its volume
         x = np.asarray(surf.vertices, np.float64).mean(0, keepdims=True)
         vol = np.array([h ** 3])
