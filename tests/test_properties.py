@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scene_check import check_scene  # noqa: E402
+from truth_check import truth_violations  # noqa: E402
 
 from tpadsl.workflow import sample_many  # noqa: E402
 from tpadsl.compiler import compile_file  # noqa: E402
@@ -89,4 +90,6 @@ def test_every_sampled_scene_is_sound(seed, index):
     assert (scene["seed"], scene["index"]) == (seed, index)
     problems = check_scene(scene)
     assert not problems, problems
+    false = truth_violations(scene, sampler("a").program.ir)
+    assert not false, false
 

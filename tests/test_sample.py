@@ -26,6 +26,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scene_check import check_scene, constraint_violation  # noqa: E402
+from truth_check import truth_violations  # noqa: E402
 
 from tpadsl.compiler import compile_file, compile_source  # noqa: E402
 from tpadsl.errors import SampleError  # noqa: E402
@@ -106,6 +107,12 @@ def test_scenes_match_the_schema(sampled):
 
 def test_scenes_pass_the_checker(problems):
     bad = {i: ps for i, ps in problems.items() if ps}
+    assert not bad, _summary(bad)
+
+
+def test_scenes_are_true_to_their_labels(sampled):
+    ir = json.loads((sampled.dir / "ir.json").read_text(encoding="utf-8"))
+    bad = {i: [m for _, m in v] for i, s in sampled.scenes.items() if (v := truth_violations(s, ir))}
     assert not bad, _summary(bad)
 
 

@@ -22,6 +22,7 @@ from .functions import direction_in_band, v_angle, v_norm, v_normalize
 from . import regions as R
 from .scene import build_scene
 from . import sampler_truth as T
+from .weighted import cumulate as _cumulate, pick as _pick
 
 MAX_ATTEMPTS = 200
 MAX_PASSES = 6
@@ -59,22 +60,6 @@ class _Ctx:
         self.feats = {}
         self.roles = {}
         self.lets = {}
-
-
-def _pick(cum, total, u) -> int:
-    x = u * total
-    for i, c in enumerate(cum):
-        if x < c:
-            return i
-    return len(cum) - 1
-
-
-def _cumulate(weights):
-    cum, s = [], 0.0
-    for w in weights:
-        s += w
-        cum.append(s)
-    return cum, s
 
 
 # ---- plans: the IR prepared for fast sampling ---------------------------------------------------

@@ -6,6 +6,7 @@ nearest": see :mod:`tpadsl.labels`)."""
 from __future__ import annotations
 
 from . import labels as L
+from .weighted import cumulate, pick
 
 
 def compile_filters(roles: list) -> list:
@@ -41,21 +42,20 @@ def assign(pools, roles, objects, draw, dry=False):
 def cast(sampler, model, rels, objects, draw):
     """(relation block, roles) drawn by weight among the relations whose roles this scene's
     objects fill, filters included; None when none can be filled."""
-    from .sampler import _cumulate, _pick
     key = id(rels)
     hit = _CUM.get(key)
     if hit is None or hit[0] is not rels:
-        hit = _CUM[key] = (rels, _cumulate([r.weight for r in rels]))
+        hit = _CUM[key] = (rels, cumulate([r.weight for r in rels]))
     cum, total = hit[1]
     while rels:
         if total <= 0:
             return None
-        i = _pick(cum, total, draw())
+        i = pick(cum, total, draw())
         roles = assign(sampler.pools, model.block.roles + rels[i].roles, objects, draw)
         if roles is not None:
             return rels[i], roles
         rels = rels[:i] + rels[i + 1:]           # redraw among the others
-        cum, total = _cumulate([r.weight for r in rels])
+        cum, total = cumulate([r.weight for r in rels])
     return None
 
 

@@ -11,7 +11,7 @@ from . import lexicon, names, nodes, productions, simulators
 from .context import Context
 from ..tables import check_lookups, compile_tables
 from .dynamics import compile_dynamics
-from .truth import compile_bystanders
+from .bystanders import compile_bystanders
 from .program import IR_VERSION, Program, ir_hash
 
 
