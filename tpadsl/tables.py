@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 from .errors import TpaNameError, TpaTypeError, TpaUnsatisfiableError, did_you_mean
-from .exprs import Scope, resolve, walk
+from .exprir import walk
+from .exprs import Scope, resolve
 from .span import Span
 
 TYPES = {"real": "real", "int": "real", "vec3": "vec3", "dir": "vec3", "symbol": "str"}

@@ -5,8 +5,8 @@ nearest": see :mod:`tpadsl.labels`)."""
 
 from __future__ import annotations
 
-from . import labels as L
-from .weighted import cumulate, pick
+from .. import labels as L
+from .draws import _cumulate as cumulate, _pick as pick
 
 
 def compile_filters(roles: list) -> list:
