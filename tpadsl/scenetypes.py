@@ -61,9 +61,11 @@ DEFAULT_DOMAIN = Domain(min=(-1.0, 0.0, -1.0), max=(1.0, 2.0, 1.0))
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Feature:
-    """One feature of a node: the label drawn and the value drawn within it."""
+    """One feature of a node: the label drawn and the value drawn within it (``label`` None: the
+    value lies in no label and its feature says ``otherwise unlabelled``, or a bystander's motion:
+    never verbalised)."""
 
-    label: str
+    label: str | None
     value: Value
 
 
@@ -114,7 +116,7 @@ class SceneObject:
     pool: str | None          # "target" | "collision" | None
     static: bool
     binds: Mapping[str, Value]
-    bind_labels: Mapping[str, str]
+    bind_labels: Mapping[str, str | None]
     node: Node
     velocity: Vec3 | None = None
 
@@ -223,12 +225,13 @@ class DynamicModel:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Relabel:
-    """A value the sampler moved out of its label, and the label it was given instead."""
+    """A value the sampler moved out of its label, and the label it was given instead (None:
+    unlabelled)."""
 
     object: str
     feature: str
-    before: str
-    after: str
+    before: str | None
+    after: str | None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
