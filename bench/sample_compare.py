@@ -6,6 +6,8 @@ the default grammar and bench/small.tpa in its own process, alternately, ``--rou
 
 Rates are scenes per CPU-second of the sampling process (per core); attempts per scene are shown
 as mean and max. Each tree is imported from its own directory (before or after the module split).
+The last lines give each tree's best round (the one the shared machine disturbed least) and the
+ratio this tree / baseline.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=2)
     a = ap.parse_args(argv)
     trees = [("baseline", Path(a.baseline).resolve()), ("this tree", HERE.parent)]
+    best: dict = {}
     for r in range(a.rounds):
         for name, root in trees:
             out = subprocess.run([sys.executable, "-c", CHILD, str(root), str(a.n), str(a.n_small)],
@@ -57,6 +60,12 @@ def main(argv=None) -> int:
                 return 1
             for line in out.stdout.splitlines():
                 print(f"round {r + 1} {name:>9} {line}")
+                grammar, rate = line.split(":")[0].strip(), float(line.split(":")[1].split()[0])
+                best[(name, grammar)] = max(best.get((name, grammar), 0.0), rate)
+    for grammar in sorted({g for _, g in best}):
+        b, t = best[("baseline", grammar)], best[("this tree", grammar)]
+        print(f"best of {a.rounds}: {grammar:>12}: baseline {b:6.0f}/s, this tree {t:6.0f}/s per core "
+              f"(ratio {t / b:.2f})")
     return 0
 
 
