@@ -26,6 +26,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scene_check import check_scene, constraint_violation  # noqa: E402
+from truth_check import truth_violations  # noqa: E402
 
 from tpadsl.compiler import compile_file, compile_source  # noqa: E402
 from tpadsl.errors import SampleError  # noqa: E402
@@ -109,6 +110,12 @@ def test_scenes_pass_the_checker(problems):
     assert not bad, _summary(bad)
 
 
+def test_scenes_are_true_to_their_labels(sampled):
+    ir = json.loads((sampled.dir / "ir.json").read_text(encoding="utf-8"))
+    bad = {i: [m for _, m in v] for i, s in sampled.scenes.items() if (v := truth_violations(s, ir))}
+    assert not bad, _summary(bad)
+
+
 def test_every_model_and_relation_appears(sampled):
     counts = Counter((s["dynamic"]["model"], s["dynamic"]["relation"]) for s in sampled.scenes.values())
     table = ", ".join(f"{m}/{r}: {n}" for (m, r), n in sorted(counts.items()))
@@ -124,13 +131,13 @@ def test_every_model_and_relation_appears(sampled):
 _SD, _LE, _GE, _EQ = "similar_dir", "less_eq", "larger_eq", "eq"
 _BASE = {  # model -> (kinds, roles) of the model block, whens on the relation included per relation below
     "JUMP": ([_SD, _LE], {"sub"}), "DROP": ([_SD, _GE, _LE], {"sub"}), "FLY": ([_SD, _LE, _LE], {"sub"}),
-    "THROW": ([_LE], {"sub"}), "SLIDE": ([_SD], {"sub"}), "PUSH": ([_SD, _LE, _GE], {"sub", "obj"}),
+    "THROW": ([_LE], {"sub"}), "SLIDE": ([_SD], {"sub"}), "PUSH": ([_EQ, _SD, _LE, _GE], {"sub", "obj"}),
     "STRIKE": ([_SD, _SD, _LE, _LE], {"sub", "obj"}),
 }
 _VARIANT = {("THROW", "UP"): [_SD], ("THROW", "DOWN"): [_SD, _LE]}
 _RELATION = {  # (model, relation) -> (extra kinds, incl. "when relation != from" blocks, extra roles)
     ("JUMP", "none"): ([_EQ], set()), ("JUMP", "from"): ([_EQ], {"obj"}), ("JUMP", "to"): ([_EQ, _SD], {"obj"}),
-    ("SLIDE", "none"): ([_LE], set()), ("SLIDE", "from"): ([_EQ], {"obj"}), ("SLIDE", "to"): ([_LE, _EQ], {"obj"}),
+    ("SLIDE", "none"): ([_EQ], set()), ("SLIDE", "from"): ([_EQ], {"obj"}), ("SLIDE", "to"): ([_EQ, _EQ], {"obj"}),
     ("PUSH", "none"): ([_EQ], set()), ("PUSH", "from"): ([_EQ, _EQ], {"extra"}),
     ("PUSH", "to"): ([_EQ, _EQ], {"extra"}),
     ("STRIKE", "none"): ([], set()), ("STRIKE", "from"): ([_EQ], set()), ("STRIKE", "to"): ([], {"extra"}),

@@ -75,7 +75,23 @@ def build(e: dict, memo: bool = True) -> Callable:
         return lambda ctx: fa(ctx)[i]
     if k == "op":
         return _build_op(e, memo)
+    if k == "lookup":
+        return _build_lookup(e, memo)
     return _build_call(e, memo)
+
+
+def _build_lookup(e, memo):
+    fk, name = build(e["key"], memo), e["table"]
+    entries = {k: (tuple(float(x) for x in v) if isinstance(v, list) else v) for k, v in e["entries"].items()}
+
+    def look(ctx):
+        key = fk(ctx)
+        try:
+            return entries[key]
+        except KeyError:
+            from .errors import SampleError
+            raise SampleError(f"table '{name}' has no entry \"{key}\" (add it, e.g. with `tpadsl assets extents`)")
+    return look
 
 
 def _memoised(f, memo=True):

@@ -8,7 +8,7 @@ from .functions import REGISTRY
 def walk(e: dict):
     """Every node of an expression tree, depth first."""
     yield e
-    for c in ("a", "b"):
+    for c in ("a", "b", "key"):
         if c in e:
             yield from walk(e[c])
     for x in e.get("items", ()) or ():

@@ -11,6 +11,7 @@ from lark import Token, Transformer, v_args
 from . import ast
 from .errors import TpaSyntaxError
 from .span import Span
+from .transformer_truth import TruthRules
 
 
 def _num(tok: Token, filename: str) -> float:
@@ -18,7 +19,7 @@ def _num(tok: Token, filename: str) -> float:
 
 
 @v_args(meta=True)
-class ToAst(Transformer):
+class ToAst(TruthRules):
     """Parse tree -> AST. Purely syntactic: no name resolution, no types."""
 
     def __init__(self, filename: str):
@@ -173,6 +174,7 @@ class ToAst(Transformer):
         i += 1
         unit = given = None
         labels, cases = [], []
+        otherwise = None
         for x in c[i:]:
             if isinstance(x, tuple) and x[0] == "unit":
                 unit = x[1]
@@ -182,9 +184,12 @@ class ToAst(Transformer):
                 labels.append(x)
             elif isinstance(x, ast.Case):
                 cases.append(x)
+            elif isinstance(x, ast.Otherwise):
+                otherwise = x
         return ast.Feature(span=self._span(meta), name=name, title=title, type=str(type_tok),
                            type_span=self._tspan(type_tok), unit=unit, given=given, labels=tuple(labels),
-                           cases=tuple(cases), override=override)
+                           cases=tuple(cases), override=override, otherwise=otherwise)
+
 
     def when_block(self, meta, c):
         parents = tuple(str(t) for t in c if isinstance(t, Token))
@@ -195,7 +200,7 @@ class ToAst(Transformer):
         return ast.Case(span=self._span(meta), parents=None, labels=tuple(c))
 
     def weight(self, meta, c):
-        return ("weight", _num(c[0], self.file))
+        return ("weight", _num(c[0], self.file), self._span(meta))
 
     def label_decl(self, meta, c):
         name = str(c[0])
@@ -214,49 +219,18 @@ class ToAst(Transformer):
 
     # -- dynamic models --------------------------------------------------------------------------
     def dynamic_decl(self, meta, c):
-        return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(c[1:]))
+        weight = span = None
+        rest = c[1:]
+        if rest and isinstance(rest[0], tuple) and rest[0][0] == "weight":
+            weight, span, rest = rest[0][1], rest[0][2], rest[1:]
+        return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(rest), weight=weight, weight_span=span)
 
     def role_decl(self, meta, c):
-        return ast.Role(span=self._span(meta), name=str(c[0]), pool=str(c[1]), pool_span=self._tspan(c[1]))
+        filters = tuple(x for x in c[2:] if isinstance(x, ast.RoleFilter))
+        return ast.Role(span=self._span(meta), name=str(c[0]), pool=str(c[1]), pool_span=self._tspan(c[1]),
+                        filters=filters)
 
-    def let_decl(self, meta, c):
-        return ast.Let(span=self._span(meta), name=str(c[0]), expr=c[1])
 
-    def operand(self, meta, c):
-        if isinstance(c[0], Token) and c[0].type == "FIXED":
-            return ast.Operand(span=self._span(meta), fixed=True, expr=c[1])
-        return ast.Operand(span=self._span(meta), fixed=False, expr=c[0])
-
-    def kwarg(self, meta, c):
-        return ("kwarg", str(c[0]), c[1], self._tspan(c[0]))
-
-    def constraint(self, meta, c):
-        ops = tuple(x for x in c[1:] if isinstance(x, ast.Operand))
-        kwargs = tuple(x[1:] for x in c[1:] if isinstance(x, tuple))
-        return ast.Constraint(span=self._span(meta), kind=str(c[0]), kind_span=self._tspan(c[0]),
-                              operands=ops, kwargs=kwargs)
-
-    def _block(self, meta, kind, c):
-        name = str(c[0])
-        rest = c[1:]
-        weight = None
-        if rest and isinstance(rest[0], tuple) and rest[0][0] == "weight":
-            weight, rest = rest[0][1], rest[1:]
-        return ast.Block(span=self._span(meta), kind=kind, name=name, weight=weight, conds=(), items=tuple(rest))
-
-    def variant_block(self, meta, c):
-        return self._block(meta, "variant", c)
-
-    def relation_block(self, meta, c):
-        return self._block(meta, "relation", c)
-
-    def cond(self, meta, c):
-        return ast.Cond(span=self._span(meta), key=str(c[0]), negate=str(c[1]) == "!=", value=str(c[2]))
-
-    def when_dyn(self, meta, c):
-        conds = tuple(x for x in c if isinstance(x, ast.Cond))
-        items = tuple(x for x in c if not isinstance(x, ast.Cond))
-        return ast.Block(span=self._span(meta), kind="when", name=None, weight=None, conds=conds, items=items)
 
     # -- lexicon ---------------------------------------------------------------------------------
     def lexicon_decl(self, meta, c):
@@ -308,7 +282,8 @@ class ToAst(Transformer):
     def extend_feature(self, meta, c):
         labels = tuple(x for x in c[1:] if isinstance(x, ast.Label))
         cases = tuple(x for x in c[1:] if isinstance(x, ast.Case))
-        return ast.ExtendFeature(span=self._span(meta), path=c[0], labels=labels, cases=cases)
+        other = next((x for x in c[1:] if isinstance(x, ast.Otherwise)), None)
+        return ast.ExtendFeature(span=self._span(meta), path=c[0], labels=labels, cases=cases, otherwise=other)
 
     def extend_dynamic(self, meta, c):
         return ast.Dynamic(span=self._span(meta), name=c[0], items=tuple(c[1:]), mode="extend")
@@ -326,7 +301,13 @@ class ToAst(Transformer):
         if isinstance(x, ast.NodeDecl):
             return ast.NodeDecl(span=x.span, name=x.name, parent=x.parent, tags=x.tags, items=x.items,
                                 mode="override")
-        return ast.Dynamic(span=x.span, name=x.name, items=x.items, mode="override")
+        if isinstance(x, ast.Table):
+            return ast.Table(span=x.span, name=x.name, type=x.type, type_span=x.type_span, entries=x.entries,
+                             mode="override")
+        if isinstance(x, ast.Bystanders):
+            return ast.Bystanders(span=x.span, free=x.free, items=x.items, silent=x.silent, mode="override")
+        return ast.Dynamic(span=x.span, name=x.name, items=x.items, mode="override", weight=x.weight,
+                           weight_span=x.weight_span)
 
     # -- expressions -----------------------------------------------------------------------------
     def number(self, meta, c):

@@ -13,6 +13,7 @@ from ..closures import build_region
 from ..exprir import is_random, walk
 from ..exprs import (Scope, evaluate, is_const, resolve, to_text)
 from ..loader import lookup
+from .truth import check_static_operands
 
 
 class ConstraintChecks:
@@ -66,6 +67,7 @@ class ConstraintChecks:
         if not self._check_types(it, kind, ops):
             return None
         self._check_feasible(it, kind, ops, params)
+        check_static_operands(self, ops, {n: getattr(r, "pool", None) for n, r in scope.roles.items()})
         for o in ops:
             del o["_ast"]
         return {"kind": it.kind, "span": str(it.span), "operands": ops, "params": params}

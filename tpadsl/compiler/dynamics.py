@@ -19,6 +19,7 @@ from ..loader import lookup
 from ..span import Span
 from .context import Ambiguous
 from .dyn_constraints import ConstraintChecks
+from .truth import model_extras, role_filters
 
 
 def compile_dynamics(comp, pools) -> dict:
@@ -74,7 +75,7 @@ class _DynamicCompiler(ConstraintChecks):
             self._feasible(block["roles"] + rel["roles"], rel["_span"], f"relation '{rel['name']}' of {self.key}")
             del rel["_span"]
         return {"name": self.key, "span": str(decl.span), "block": block, "relations": relations,
-                "min_objects": len(block["roles"])}
+                "min_objects": len(block["roles"]), **model_extras(self, decl, items)}
 
     # ---- blocks --------------------------------------------------------------------------------
     def _block(self, blk, items, *, roles, lets, top, in_relation):
@@ -93,6 +94,8 @@ class _DynamicCompiler(ConstraintChecks):
                 c = self._constraint(it, self._scope(roles, scope_lets))
                 if c is not None:
                     out["constraints"].append(c)
+            elif isinstance(it, ast.RelationWords) and not top:
+                self.sink.add(TpaTypeError("relation words are declared at the top of a dynamic model", it.span))
             elif isinstance(it, ast.Block):
                 self._child_block(it, out, roles=roles, lets=scope_lets, top=top, in_relation=in_relation)
         if out["variants"] and sum(v["weight"] for v in out["variants"]) <= 0:
@@ -122,7 +125,10 @@ class _DynamicCompiler(ConstraintChecks):
                     continue
                 pool = self._pool(it)
                 roles[it.name] = self._role_resolver(it)
-                out["roles"].append({"name": it.name, "pool": pool, "span": str(it.span)})
+                role = {"name": it.name, "pool": pool, "span": str(it.span)}
+                if it.filters and pool in self.pools:
+                    role["where"] = role_filters(self, it, self.pools[pool]["nodes"])
+                out["roles"].append(role)
 
     def _block_lets(self, items, out, roles, lets) -> dict:
         """Resolve a block's lets in order; the let types visible to its constraints and children."""
@@ -196,7 +202,7 @@ class _DynamicCompiler(ConstraintChecks):
         if key is not None and key in self.pools:
             return key
         self.sink.add(TpaNameError(f"unknown object pool '{p}' for role '{role.name}'", role.pool_span,
-                                   hint=did_you_mean(p, self.pools) or "pools: target, collision, any or a node name"))
+                                   hint=did_you_mean(p, self.pools) or "pools: target, collision, any, movable or a node name"))
         return p
 
     def _role_resolver(self, role: ast.Role):
@@ -237,6 +243,7 @@ class _DynamicCompiler(ConstraintChecks):
                 _fail(sink, TpaTypeError(f"'{'.'.join(parts[:2])}' means different features for different objects "
                                          f"of role '{role.name}'", span))
             return keys.pop()
+        resolver.pool = pool if known else None
         return resolver
 
     def _feasible(self, roles, span, what):

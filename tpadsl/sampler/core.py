@@ -10,16 +10,15 @@ from pathlib import Path
 import numpy as np
 
 from ..compiler import Program
-from ..constraints import holds
 from ..errors import SampleError
 from .. import regions as R
 from .draws import _Ctx, _Uniform, _cumulate, _pick
-from .plans import Obj, _Feature, _Model, _NodePlan
+from .plans import Obj, _Block, _Feature, _Model, _NodePlan
 from .record import build_scene
 from .solve import ConstraintSolver
+from . import truth as T
 
 MAX_ATTEMPTS = 200
-MAX_PASSES = 6
 MAX_DEPTH = 32
 MAX_NODES = 10_000
 
@@ -40,7 +39,9 @@ class Sampler(ConstraintSolver):
         self.pools = {k: set(v["nodes"]) for k, v in ir["pools"].items()}
         self.dmin, self.dmax = tuple(ir["domain"]["min"]), tuple(ir["domain"]["max"])
         self.sim_rules = ir["simulators"]
+        self.bystanders = T.Bystanders(ir.get("bystanders"), _Block)
         self._feasible_cache: dict = {}
+        self._weights_cache: dict = {}
 
     # ---- the parse tree --------------------------------------------------------------------------
     def _expand(self, draw):
@@ -129,7 +130,11 @@ class Sampler(ConstraintSolver):
             result = self._dynamics(objs, ctx, failures)
             if result is not None:
                 chosen, changed = result
-                reassigned = self._relabel(objs, changed, ctx)
+                silent = self.bystanders.silenced(self, [o for o in objs if o.is_object], chosen["roles"])
+                reassigned = T.relabel(objs, changed, ctx, silent)
+                if isinstance(reassigned, str):
+                    self._fail(failures, "labelling the moved values", chosen["model"].span, reassigned)
+                    continue
                 return build_scene(self, tree=tree, objs=objs, chosen=chosen, ctx=ctx, seed=seed, index=index,
                                    attempts=attempt, reassigned=reassigned)
         raise self._exhausted(failures, seed, index)
@@ -168,13 +173,16 @@ class Sampler(ConstraintSolver):
             self._fail(failures, "choosing a dynamic model", None,
                        f"{len(objects)} object(s): no dynamic model has enough objects")
             return None
-        model = feasible[min(len(feasible) - 1, int(draw() * len(feasible)))]
+        cum, total = self._model_weights(feasible)
+        model = feasible[_pick(cum, total, draw())]
         variants: list[str] = []
         blocks = self._choose_variants(model.block, draw, variants)
-        rels = rel_ok[model.name]
-        cum, total = _cumulate([r.weight for r in rels])
-        relation = rels[_pick(cum, total, draw())]
-        roles = self._assign(model.block.roles + relation.roles, objects, draw)
+        cast = T.cast(self, model, rel_ok[model.name], objects, draw)
+        if cast is None:
+            self._fail(failures, f"choosing the roles of {model.name}", model.span,
+                       "no objects pass the roles' filters")
+            return None
+        relation, roles = cast
         blocks += self._choose_variants(relation, draw, variants)
         active = self._with_whens(blocks, relation.name, set(variants))
         ctx.roles = roles
@@ -186,32 +194,25 @@ class Sampler(ConstraintSolver):
         ctx.lets = lets
         constraints = [c for b in active for c in b.constraints]
         changed: set = set()
-        for _ in range(MAX_PASSES):
-            clean = True
-            for c in constraints:
-                vals = [op.fn(ctx) for op in c.ops]
-                if holds(c.kind, vals, [op.fixed for op in c.ops], c.params):
-                    continue
-                clean = False
-                why = self._apply(c, vals, ctx, changed)
-                if why is not None:
-                    self._fail(failures, f"{c.kind} of {model.name}", c.span, why)
-                    return None
-            if clean:
-                break
-        else:
-            for c in constraints:
-                if not holds(c.kind, [op.fn(ctx) for op in c.ops], [op.fixed for op in c.ops], c.params):
-                    self._fail(failures, f"{c.kind} of {model.name}", c.span,
-                               "constraints kept undoing each other")
-                    return None
-        why = self._place(objects, set(roles.values()), ctx, changed)
+        if self._solve(constraints, ctx, changed, failures, model.name) is not None:
+            return None
+        if self.bystanders.apply(self, objects, roles, ctx, changed, failures) is not None:
+            return None
+        why = self._place(objects, set(roles.values()), ctx, changed, failures)
         if why is not None:
             self._fail(failures, f"placing the objects of {model.name}", model.span, why)
             return None
         chosen = {"model": model, "variants": variants, "relation": relation.name, "roles": roles,
                   "constraints": constraints}
         return chosen, changed
+
+    def _model_weights(self, feasible):
+        """Cumulative weights of the models a scene's objects allow (cached per mix)."""
+        key = tuple(m.name for m in feasible)
+        hit = self._weights_cache.get(key)
+        if hit is None:
+            hit = self._weights_cache[key] = _cumulate([m.weight for m in feasible])
+        return hit
 
     def _feasible(self, objects):
         """The models (and their relations) that this scene's objects can cast; cached by the mix of
@@ -257,19 +258,8 @@ class Sampler(ConstraintSolver):
         return hit != c["negate"]
 
     def _assign(self, roles, objects, draw, dry=False):
-        """Distinct objects for the roles, drawn at random; None if the scene has too few."""
-        out = {}
-        used = set()
-        order = sorted(roles, key=lambda r: len(self.pools.get(r["pool"], ())))
-        for r in order:
-            pool = self.pools.get(r["pool"], set())
-            cands = [o for o in objects if o.symbol in pool and o.id not in used]
-            if not cands:
-                return None
-            o = cands[0] if dry else cands[min(len(cands) - 1, int(draw() * len(cands)))]
-            used.add(o.id)
-            out[r["name"]] = o
-        return out
+        """Distinct objects for the roles (see :func:`tpadsl.sampler.truth.assign`)."""
+        return T.assign(self.pools, roles, objects, draw, dry)
 
 
 def _split_span(s):

@@ -8,6 +8,7 @@ from ..closures import build, build_region
 from ..exprir import walk
 from ..functions import v_normalize
 from .draws import _cumulate
+from .truth import compile_filters
 
 
 # ---- plans: the IR prepared for fast sampling ---------------------------------------------------
@@ -25,12 +26,13 @@ class _Label:
 
 
 class _Feature:
-    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain")
+    __slots__ = ("key", "attr", "name", "type", "given", "cases", "is_dir", "is_int", "plain", "otherwise")
 
     def __init__(self, f):
         self.key, self.attr, self.name, self.type, self.given = f["key"], f["attr"], f["name"], f["type"], f["given"]
         self.is_dir, self.is_int = f["type"] == "dir", f["type"] == "int"
         self.plain = not (self.is_dir or self.is_int)
+        self.otherwise = f.get("otherwise") or {"kind": "reject"}
         labels = [_Label(lab) for lab in f["labels"]]
         self.cases = {}
         for k, idxs in f["cases"].items():
@@ -104,7 +106,7 @@ class _Block:
     def __init__(self, b, model):
         self.name, self.weight = b["name"], b["weight"]
         self.conds = b["conds"]
-        self.roles = b["roles"]
+        self.roles = compile_filters([dict(r) for r in b["roles"]])  # copies: the IR stays as hashed
         self.lets = [(l["name"], build(l["expr"])) for l in b["lets"]]
         self.constraints = [_Constraint(c, model) for c in b["constraints"]]
         self.variants = [_Block(v, model) for v in b["variants"]]
@@ -116,6 +118,7 @@ class _Model:
     def __init__(self, name, dm):
         self.name = name
         self.span = dm["span"]
+        self.weight = float(dm.get("weight", 1.0))
         self.block = _Block(dm["block"], name)
         self.relations = [_Block(r, name) for r in dm["relations"]]
         if not any(r.name == "none" for r in self.relations):

@@ -12,6 +12,7 @@ from .. import regions as R
 from .draws import _with
 from .plans import _Constraint
 
+MAX_PASSES = 6
 REJECT_TRIES = 2
 PLACE_TRIES = 25
 
@@ -165,7 +166,28 @@ class ConstraintSolver:
         return None
 
     # ---- placement -------------------------------------------------------------------------------
-    def _place(self, objects, anchored, ctx, changed) -> str | None:
+    def _solve(self, constraints, ctx, changed, failures, where):
+        """Apply constraints in passes until all hold; a reason string (also recorded) if they cannot."""
+        for _ in range(MAX_PASSES):
+            clean = True
+            for c in constraints:
+                vals = [op.fn(ctx) for op in c.ops]
+                if holds(c.kind, vals, [op.fixed for op in c.ops], c.params):
+                    continue
+                clean = False
+                why = self._apply(c, vals, ctx, changed)
+                if why is not None:
+                    self._fail(failures, f"{c.kind} of {where}", c.span, why)
+                    return why
+            if clean:
+                return None
+        for c in constraints:
+            if not holds(c.kind, [op.fn(ctx) for op in c.ops], [op.fixed for op in c.ops], c.params):
+                self._fail(failures, f"{c.kind} of {where}", c.span, "constraints kept undoing each other")
+                return "constraints kept undoing each other"
+        return None
+
+    def _place(self, objects, anchored, ctx, changed, failures=None) -> str | None:
         placed = []
         for o in objects:
             if o in anchored:
@@ -180,8 +202,12 @@ class ConstraintSolver:
                 placed.append(o)
                 continue
             f = o.plan.by_key[o.plan.pos_key]
+            bystander = not self.bystanders.free and o.symbol in self.pools.get(self.bystanders.pool, ())
             for _ in range(PLACE_TRIES):
                 o.labels[f.key], o.values[f.key] = self._redraw_labelled(o, f, ctx)
+                if bystander and self.bystanders.apply_one(self, o, ctx, changed, {} if failures is None
+                                                           else failures) is not None:
+                    continue
                 if self._fits(o, placed) is None:
                     break
             else:
@@ -200,24 +226,3 @@ class ConstraintSolver:
             if all(abs(p[i] - pq[i]) < (s[i] + sq[i]) * 0.5 - eps for i in range(3)):
                 return f"{o.id} overlaps {q.id}"
         return None
-
-    # ---- labels for moved values ---------------------------------------------------------------------
-    def _relabel(self, objs, changed, ctx):
-        by_id = {o.id: o for o in objs}
-        out = []
-        for oid, key in sorted(changed):
-            o = by_id[oid]
-            f = o.plan.by_key[key]
-            ctx.feats = o.values
-            labs = f.case(o)[0]
-            v = o.values[key]
-            cur = o.labels[key]
-            if any(lab.name == cur and lab.region(ctx).contains(v) for lab in labs):
-                continue
-            regions = [(lab.name, lab.region(ctx)) for lab in labs]
-            inside = [n for n, r in regions if r.contains(v)]
-            new = inside[0] if inside else min(regions, key=lambda nr: nr[1].distance(v))[0]
-            if new != cur:
-                o.labels[key] = new
-                out.append({"object": oid, "feature": key, "from": cur, "to": new})
-        return out
