@@ -2,5 +2,5 @@
 # Installs what the tests need (into ./.venv) and runs them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TPADSL_EXTRAS=test scripts/setup.sh
+TPADSL_EXTRAS=all scripts/setup.sh   # all = captions, assets, mpm, render and test
 exec .venv/bin/python -m pytest -p no:cacheprovider -rsx "$@"
