@@ -33,7 +33,8 @@ def test_five_routes_to_the_default_grammar_give_one_hash(tmp_path, monkeypatch)
     }
     assert len(set(routes.values())) == 1, routes
     ir = compile_file(TPA_NET).ir
-    assert ir["sources"] == ["grammar/tpa_net.tpa"]
+    # the default grammar and what it imports (the shape extents table), by their canonical names
+    assert ir["sources"] == ["grammar/tpa_net.tpa", "grammar/shape_extents.tpa"]
     assert all(n["span"].startswith("grammar/tpa_net.tpa:") for n in ir["nodes"].values())
 
 
