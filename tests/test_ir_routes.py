@@ -39,15 +39,18 @@ def test_five_routes_to_the_default_grammar_give_one_hash(tmp_path, monkeypatch)
 
 
 def test_an_import_through_the_search_path_or_a_relative_path_gives_one_hash(tmp_path):
-    """top/a.tpa imports ../lib/base.tpa; alt/a.tpa (the same text but for the import) finds
-    base.tpa through -I lib: one IR, one hash, from any working directory."""
-    for d in ("lib", "top", "alt"):
-        (tmp_path / d).mkdir()
-    (tmp_path / "lib" / "base.tpa").write_text(TPA_NET.read_text(encoding="utf-8"), encoding="utf-8")
+    """top/a.tpa imports lib/base.tpa (inside its own tree: imports are confined to it), then the
+    same file but for the import finds base.tpa through -I top/lib: one IR, one hash, from any
+    working directory."""
+    (tmp_path / "top" / "lib").mkdir(parents=True)
+    (tmp_path / "top" / "lib" / "base.tpa").write_text(TPA_NET.read_text(encoding="utf-8"), encoding="utf-8")
+    extents = TPA_NET.parent / "shape_extents.tpa"
+    (tmp_path / "top" / "lib" / extents.name).write_text(extents.read_text(encoding="utf-8"), encoding="utf-8")
+    top = tmp_path / "top" / "a.tpa"
     ext = 'import "{}"\n\nconst EXTRA = 1\n'
-    (tmp_path / "top" / "a.tpa").write_text(ext.format("../lib/base.tpa"), encoding="utf-8")
-    (tmp_path / "alt" / "a.tpa").write_text(ext.format("base.tpa"), encoding="utf-8")
-    hashes = {_hash_from(tmp_path, "top/a.tpa"), _hash_from(ROOT, str(tmp_path / "top" / "a.tpa")),
-              _hash_from(tmp_path / "alt", "a.tpa", str(tmp_path / "lib"))}
+    top.write_text(ext.format("lib/base.tpa"), encoding="utf-8")
+    hashes = {_hash_from(tmp_path, "top/a.tpa"), _hash_from(ROOT, str(top))}
+    assert compile_file(top).ir["sources"] == ["a.tpa", "lib/base.tpa", "lib/shape_extents.tpa"]
+    top.write_text(ext.format("base.tpa"), encoding="utf-8")
+    hashes.add(_hash_from(tmp_path / "top", "a.tpa", str(tmp_path / "top" / "lib")))
     assert len(hashes) == 1, hashes
-    assert compile_file(tmp_path / "top" / "a.tpa").ir["sources"] == ["a.tpa", "../lib/base.tpa"]
