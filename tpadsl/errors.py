@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 from typing import Iterable
 
+from .safeio import MAX_SOURCE_BYTES, ReadRefused, read_bytes
 from .span import Span
 
 
@@ -68,11 +69,9 @@ def _excerpt(line: str, col: int) -> tuple[str, int]:
 
 
 def _read_source(path: str) -> str | None:
-    from .files import read_text
-    from .limits import MAX_SOURCE_BYTES
     try:
-        return read_text(path, limit=MAX_SOURCE_BYTES, what="grammar file")
-    except TpaError:
+        return read_bytes(path, limit=MAX_SOURCE_BYTES, what="grammar file").decode("utf-8", errors="replace")
+    except ReadRefused:
         return None
 
 

@@ -13,7 +13,7 @@ import os
 from .errors import TpaError
 
 # ---- files ---------------------------------------------------------------------------------------
-MAX_SOURCE_BYTES = 1 << 20
+from .safeio import MAX_SOURCE_BYTES  # noqa: E402,F401  (a .tpa file: 1 MiB)
 """Largest .tpa file read (1 MiB; the default grammar is 17 KiB; parsing takes about 9 ms per KiB)."""
 MAX_JSON_BYTES = 64 << 20
 """Largest IR, scene or captions JSON file read (64 MiB)."""

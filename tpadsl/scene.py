@@ -44,6 +44,10 @@ def scene_filename(index: int) -> str:
     return f"scene_{index:06d}.json"
 
 
+def captions_filename(index: int) -> str:
+    return f"scene_{index:06d}.captions.json"
+
+
 def load_schema() -> dict:
     return json.loads(resources.files("tpadsl.schemas").joinpath("scene.schema.json").read_text("utf-8"))
 

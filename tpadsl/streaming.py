@@ -82,7 +82,7 @@ def _complete(out: Path, i: int) -> bool:
     if not (out / scene_filename(i)).is_file():
         return False
     if _WORKER.get("captions") is not None:
-        from .workflow import captions_filename
+        from .scene import captions_filename
         return (out / captions_filename(i)).is_file()
     return True
 
@@ -119,7 +119,7 @@ def run_chunk(args):
             try:
                 _write(out, scene_filename(i), text)
                 if _WORKER.get("captions") is not None:
-                    from .workflow import write_scene_captions
+                    from .captions.writer import write_scene_captions
                     write_scene_captions(*_WORKER["captions"], scene, out)
             except OutputWriteError as e:
                 return written, skipped, models, failed, texts, e.message

@@ -19,11 +19,11 @@ from typing import Any, Iterable, Mapping, Sequence
 from .compiler import Program, compile_file
 from .errors import SceneFormatError, TpaError
 from .sampler import Sampler
-from .scene import Scene, dumps, scene_filename, write_atomic
+from .captions.writer import write_scene_captions  # noqa: F401  (part of the workflow API)
+from .scene import Scene, captions_filename, dumps, scene_filename, write_atomic
 
 log = logging.getLogger(__name__)
 
-_CAPTIONERS: dict = {}
 
 
 # ---- messages ------------------------------------------------------------------------------
@@ -98,21 +98,6 @@ def sample_many(program: Program, *, source, seed, start, count, output=None, wo
 
 
 # ---- captions ------------------------------------------------------------------------------
-
-
-def captions_filename(index: int) -> str:
-    return f"scene_{index:06d}.captions.json"
-
-
-def write_scene_captions(ir: dict, ir_hash: str, config, scene: dict, out: Path) -> None:
-    """Write ``scene_NNNNNN.captions.json`` beside the scene file (one Captioner per IR)."""
-    from .captions import Captioner, caption_rng, captions_document
-    cap = _CAPTIONERS.get(ir_hash)
-    if cap is None:
-        cap = _CAPTIONERS[ir_hash] = Captioner(ir, config=config)
-    caps = cap.describe(scene, rng=caption_rng(scene))
-    doc = captions_document(scene, caps, config=config, ir_hash=ir_hash)
-    write_atomic(out / captions_filename(scene["index"]), json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
 
 
 def describe_scene(scene_path, *, config, ir_path=None, include=()) -> tuple[dict, list, Program]:

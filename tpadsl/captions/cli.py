@@ -1,5 +1,5 @@
 """Command-line parts of captions: `tpadsl describe`, `tpadsl vocab`, `tpadsl sample --captions N`
-(the per-scene caption writer is :func:`tpadsl.workflow.write_scene_captions`).
+(the per-scene caption writer is :func:`tpadsl.captions.writer.write_scene_captions`).
 
 Importing this module is cheap (no NLTK, no torch): the stages load when a command runs.
 """
