@@ -314,6 +314,32 @@ def mpm_apply_bc(v: wp.vec3, n: wp.vec3, bc: int, mu: float):
     return out
 
 
+@wp.func
+def mpm_collider_normal(kind: int, q: wp.vec3, hf: wp.vec3, gh: float, gd: wp.vec3i, go: int,
+                        values: wp.array(dtype=float), e: float):
+    """Unit outward normal of a collider at q (central differences of step e); zero where
+    the gradient vanishes."""
+    ex = wp.vec3(e, 0.0, 0.0)
+    ey = wp.vec3(0.0, e, 0.0)
+    ez = wp.vec3(0.0, 0.0, e)
+    g = wp.vec3(
+        mpm_collider_sdf(kind, q + ex, hf, gh, gd, go, values) - mpm_collider_sdf(kind, q - ex, hf, gh, gd, go, values),
+        mpm_collider_sdf(kind, q + ey, hf, gh, gd, go, values) - mpm_collider_sdf(kind, q - ey, hf, gh, gd, go, values),
+        mpm_collider_sdf(kind, q + ez, hf, gh, gd, go, values) - mpm_collider_sdf(kind, q - ez, hf, gh, gd, go, values))
+    lg = wp.length(g)
+    n = wp.vec3(0.0)
+    if lg > 1.0e-12:
+        n = g / lg
+    return n
+
+
+@wp.func
+def mpm_wall_node(x: float, wall: float, dx: float):
+    """Whether a node at coordinate x lies at or behind a wall at ``wall`` (along the wall's
+    inward normal), with a tolerance for the float32 node positions."""
+    return x - wall <= 1.0e-3 * dx
+
+
 @wp.kernel
 def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
                     origin: wp.vec3, dx: float, dt: float, accel: wp.vec3,
@@ -325,7 +351,7 @@ def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
                     col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
                     sdf_values: wp.array(dtype=float), n_col: int):
     """Momentum to velocity (in place, xyz), external acceleration [m/s^2], walls and SDF
-    colliders; empty nodes get zero velocity."""
+    colliders on every node at or behind their true surfaces; empty nodes get zero velocity."""
     ii, jj, kk = wp.tid()
     i = lo[0] + ii
     j = lo[1] + jj
@@ -337,37 +363,64 @@ def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
         v = wp.vec3(node[0], node[1], node[2]) / m + dt * accel
         xn = origin + wp.vec3(float(i), float(j), float(k)) * dx
         for a in range(3):
-            if walls[2 * a] != 0 and xn[a] <= wall_lo[a]:
+            if walls[2 * a] != 0 and mpm_wall_node(xn[a], wall_lo[a], dx):
                 n = wp.vec3(0.0)
                 n[a] = 1.0
                 v = mpm_apply_bc(v, n, wall_bc[2 * a], wall_mu[2 * a])
-            if walls[2 * a + 1] != 0 and xn[a] >= wall_hi[a]:
+            if walls[2 * a + 1] != 0 and mpm_wall_node(-xn[a], -wall_hi[a], dx):
                 n = wp.vec3(0.0)
                 n[a] = -1.0
                 v = mpm_apply_bc(v, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
         for c in range(n_col):
             q = xn - col_center[c]
             kind = col_kind[c]
-            hf = col_half[c]
-            gh = col_h[c]
-            gd = col_dims[c]
-            go = col_off[c]
-            d = mpm_collider_sdf(kind, q, hf, gh, gd, go, sdf_values)
-            if d <= 0.0:
-                e = 0.25 * dx
-                ex = wp.vec3(e, 0.0, 0.0)
-                ey = wp.vec3(0.0, e, 0.0)
-                ez = wp.vec3(0.0, 0.0, e)
-                g = wp.vec3(
-                    mpm_collider_sdf(kind, q + ex, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ex, hf, gh, gd, go, sdf_values),
-                    mpm_collider_sdf(kind, q + ey, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ey, hf, gh, gd, go, sdf_values),
-                    mpm_collider_sdf(kind, q + ez, hf, gh, gd, go, sdf_values) - mpm_collider_sdf(kind, q - ez, hf, gh, gd, go, sdf_values))
-                lg = wp.length(g)
-                if lg > 1.0e-12:
-                    v = mpm_apply_bc(v, g / lg, col_bc[c], col_mu[c])
+            d = mpm_collider_sdf(kind, q, col_half[c], col_h[c], col_dims[c], col_off[c],
+                                 sdf_values)
+            if d <= 1.0e-3 * dx:
+                nc = mpm_collider_normal(kind, q, col_half[c], col_h[c], col_dims[c],
+                                         col_off[c], sdf_values, 0.25 * dx)
+                if wp.length(nc) > 0.0:
+                    v = mpm_apply_bc(v, nc, col_bc[c], col_mu[c])
                 else:
                     v = wp.vec3(0.0)
     grid[i, j, k] = wp.vec4(v[0], v[1], v[2], m)
+
+
+@wp.func
+def mpm_keep_out(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), p: int, dx: float,
+                 wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
+                 wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
+                 col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
+                 col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
+                 col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
+                 col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
+                 sdf_values: wp.array(dtype=float), n_col: int):
+    """Project particle p back onto the surface of every wall and collider it crossed, and
+    apply that boundary's condition to its velocity (the grid acts only at nodes)."""
+    xp = x[p]
+    vp = v[p]
+    for a in range(3):
+        if walls[2 * a] != 0 and xp[a] < wall_lo[a]:
+            n = wp.vec3(0.0)
+            n[a] = 1.0
+            xp[a] = wall_lo[a]
+            vp = mpm_apply_bc(vp, n, wall_bc[2 * a], wall_mu[2 * a])
+        if walls[2 * a + 1] != 0 and xp[a] > wall_hi[a]:
+            n = wp.vec3(0.0)
+            n[a] = -1.0
+            xp[a] = wall_hi[a]
+            vp = mpm_apply_bc(vp, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
+    for c in range(n_col):
+        q = xp - col_center[c]
+        kind = col_kind[c]
+        d = mpm_collider_sdf(kind, q, col_half[c], col_h[c], col_dims[c], col_off[c], sdf_values)
+        if d < 0.0:
+            nc = mpm_collider_normal(kind, q, col_half[c], col_h[c], col_dims[c], col_off[c],
+                                     sdf_values, 0.25 * dx)
+            xp = xp - d * nc
+            vp = mpm_apply_bc(vp, nc, col_bc[c], col_mu[c])
+    x[p] = xp
+    v[p] = vp
 
 
 # ---- grid to particles and plasticity ------------------------------------------------------
@@ -440,8 +493,16 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
             Jp: wp.array(dtype=float), mat: wp.array(dtype=int), body: wp.array(dtype=int),
             materials: wp.array(dtype=MaterialParams),
             grid: wp.array3d(dtype=wp.vec4), origin: wp.vec3, dx: float, dt: float,
-            safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int)):
-    """Grid to particle: APIC velocity and affine matrix, advection, F update, plasticity.
+            safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int),
+            wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
+            wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
+            col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
+            col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
+            col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
+            col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
+            sdf_values: wp.array(dtype=float), n_col: int):
+    """Grid to particle: APIC velocity and affine matrix, advection (particles that cross a
+    wall or collider are projected back onto its surface), F update, plasticity.
     Particles of projected rigid bodies (body >= 0) are advected by mpm_rigid_apply."""
     p = wp.tid()
     inv_dx = 1.0 / dx
@@ -481,6 +542,9 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
                 wp.atomic_add(escaped, 0, 1)
                 xn[a] = wp.clamp(xn[a], safe_lo[a], safe_hi[a])
         x[p] = xn
+        mpm_keep_out(x, v, p, dx, wall_lo, wall_hi, walls, wall_bc, wall_mu, col_kind,
+                     col_center, col_half, col_bc, col_mu, col_h, col_dims, col_off,
+                     sdf_values, n_col)
         if m.kind == M_FLUID:
             Jp[p] = Jp[p] * (1.0 + dt * (nC[0, 0] + nC[1, 1] + nC[2, 2]))
         else:
