@@ -235,12 +235,62 @@ def test_transforms_json_and_manifest(sphere_render):
     for entry in tr["frames"]:
         m = np.array(entry["transform_matrix"])
         np.testing.assert_allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)
-        assert (res.out_dir / entry["file_path"]).is_file()
+        assert (res.out_dir / (entry["file_path"] + ".png")).is_file()
     manifest = json.loads((res.out_dir / "render.json").read_text())
     assert manifest["engine"] == "cycles" and manifest["denoise"] is True
     assert manifest["n_frames"] == res.n_frames == N_FRAMES
     assert all((res.out_dir / f).is_file() for f in manifest["files"])
     assert manifest["timing"]["frame_cpu_s"] > 0
+
+
+def _load_nerf_blender(basedir):
+    """The original NeRF loader's convention (load_blender.py): ``file_path + '.png'``,
+    focal from ``camera_angle_x``, principal point at the image centre, OpenGL c2w."""
+    meta = json.loads((basedir / "transforms.json").read_text())
+    imgs = [read_png(basedir / (f["file_path"] + ".png")) for f in meta["frames"]]
+    poses = np.array([f["transform_matrix"] for f in meta["frames"]], np.float32)
+    h, w = imgs[0].shape[:2]
+    focal = 0.5 * w / np.tan(0.5 * float(meta["camera_angle_x"]))
+    return imgs, poses, [h, w, focal]
+
+
+def _load_nerfstudio(basedir):
+    """nerfstudio's own format (nerfstudio_dataparser): per-file intrinsics ``fl_x fl_y cx cy
+    w h``, ``camera_model``, ``file_path`` opened as given, OpenGL c2w."""
+    meta = json.loads((basedir / "transforms_nerfstudio.json").read_text())
+    assert meta["camera_model"] in ("OPENCV", "PINHOLE")
+    out = []
+    for f in meta["frames"]:
+        k = np.array([[meta["fl_x"], 0, meta["cx"]], [0, meta["fl_y"], meta["cy"]], [0, 0, 1]])
+        out.append((read_png(basedir / f["file_path"]), np.array(f["transform_matrix"]), k))
+    return out
+
+
+def _pixel_of(p, c2w, k):
+    """A world point's pixel by the OpenGL c2w convention both loaders use."""
+    x = np.linalg.inv(c2w) @ np.append(p, 1.0)
+    x = np.array([x[0], -x[1], -x[2]])          # OpenGL -> OpenCV camera axes
+    uv = k @ (x / x[2])
+    return uv[:2]
+
+
+def test_nerf_and_nerfstudio_loaders_read_the_cameras(sphere_render):
+    """Written to each convention (not to this renderer): the projection of the sphere's
+    centre by each loader's cameras lands on the sphere's segmentation centroid."""
+    _, sim, res, tr = sphere_render
+    imgs, poses, (h, w, focal) = _load_nerf_blender(res.out_dir)
+    ns = _load_nerfstudio(res.out_dir)
+    assert len(imgs) == len(ns) == VIEWS * N_FRAMES and (h, w) == (RES, RES)
+    k_nerf = np.array([[focal, 0, w / 2], [0, focal, h / 2], [0, 0, 1]])
+    for n, entry in enumerate(tr["frames"]):
+        ann = np.load(res.out_dir / entry["annotations_file_path"])
+        ys, xs = np.nonzero(ann["segmentation"] == 1)
+        centroid = np.array([xs.mean() + 0.5, ys.mean() + 0.5])
+        centre, _ = _sphere_at(sim, entry["frame"])
+        img, c2w, k = ns[n]
+        assert np.array_equal(img, imgs[n])
+        for pose, kk in ((poses[n], k_nerf), (c2w, k)):
+            assert np.linalg.norm(_pixel_of(centre, pose.astype(float), kk) - centroid) < 1.0
 
 
 # ---- looks --------------------------------------------------------------------------------

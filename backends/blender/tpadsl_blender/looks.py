@@ -76,6 +76,24 @@ def object_material(obj: Mapping[str, Any]) -> bpy.types.Material:
     return mat
 
 
+def add_flow_outputs(mat: bpy.types.Material) -> None:
+    """Shader AOVs of optical flow (:mod:`tpadsl_blender.flow`): the surface's positions at
+    the next / previous rendered frame (point attributes) and a coverage of 1."""
+    from .flow import AOV_COVER, AOV_NEXT, AOV_PREV
+
+    nt = mat.node_tree
+    for name in (AOV_NEXT, AOV_PREV):
+        attr = nt.nodes.new("ShaderNodeAttribute")
+        attr.attribute_type = "GEOMETRY"
+        attr.attribute_name = name
+        aov = nt.nodes.new("ShaderNodeOutputAOV")
+        aov.aov_name = name
+        nt.links.new(attr.outputs["Vector"], aov.inputs["Color"])
+    aov = nt.nodes.new("ShaderNodeOutputAOV")
+    aov.aov_name = AOV_COVER
+    aov.inputs["Value"].default_value = 1.0
+
+
 def _texture_color(nt, texture: str):
     """The colour output socket of a background preset, in object coordinates [m]."""
     coord = nt.nodes.new("ShaderNodeTexCoord")

@@ -226,6 +226,7 @@ class RendererBlender(Renderer):
             if (out / vdir / "instances.json").is_file():
                 files.append(vdir / "instances.json")
         meta = {"transforms.json": _transforms(job, sim),
+                "transforms_nerfstudio.json": _transforms(job, sim, extension=True),
                 "segmentation.json": _segmentation(job),
                 "render.json": self._manifest(scene, sim, job, report, files)}
         for name, doc in meta.items():
@@ -396,9 +397,14 @@ def scene_jobs(path: Path, output: Path | None) -> list[tuple[Path, Path, Path]]
             for f, d in files]
 
 
-def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:
+def _transforms(job: dict[str, Any], sim: SimResult, *, extension: bool = False) -> dict[str, Any]:
     """NeRF / nerfstudio-style cameras: shared intrinsics, OpenGL camera-to-world matrices
-    in the scene's world frame (y up, metres), one entry per (view, frame) image."""
+    in the scene's world frame (y up, metres), one entry per (view, frame) image.
+
+    ``file_path`` has no extension in ``transforms.json`` (the original NeRF loader and
+    nerfstudio's ``blender-data`` parser append ``.png``) and ends in ``.png`` with
+    ``extension=True`` (``transforms_nerfstudio.json``: nerfstudio's own format opens the
+    path as given)."""
     intr = job["views"][0]["intrinsics"]
     times = sim.times
     doc = {"camera_model": "OPENCV", **intr, "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0,
@@ -409,7 +415,8 @@ def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:
         doc["views"].append({"view": v, "transform_matrix": view["c2w"],
                              "video": f"view_{v:02d}/rgb.mp4"})
         for k, f in enumerate(job["frames"]):
-            entry = {"file_path": f"view_{v:02d}/rgb/{f:06d}.png", "transform_matrix": view["c2w"],
+            path = f"view_{v:02d}/rgb/{f:06d}" + (".png" if extension else "")
+            entry = {"file_path": path, "transform_matrix": view["c2w"],
                      "view": v, "frame": f, "time": float(times[f]),
                      "time_normalized": k / max(len(job["frames"]) - 1, 1)}
             if len(job["passes"]) > 1:

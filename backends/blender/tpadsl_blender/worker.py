@@ -10,7 +10,8 @@ every (view, frame) and writes, per view directory ``view_NN/``:
   along the pixel's ray [m], ``inf`` on background; ``segmentation`` uint16 (H, W), instance
   ids (0 background); ``normal`` float32 (H, W, 3), world-frame unit normals (y up, zero on
   background); ``flow_forward`` / ``flow_backward`` float32 (H, W, 2), pixel motion (du right,
-  dv down) [px] to the next / previous frame (zero at the first / last frame's missing side);
+  dv down) [px] to the next / previous *rendered* frame (zero at the last / first rendered
+  frame; computed by :mod:`tpadsl_blender.flow`);
 - ``instances.json``: per frame and object, visible pixels and the 2D box.
 
 It finishes by writing ``worker_report.json`` (timings in core-seconds) into the output dir.
@@ -107,6 +108,7 @@ class _Animated:
     def __init__(self, sim: SimResult):
         self.sim = sim
         self.items: list[tuple[str, Any, bool]] = []   # (obj id, mesh, has faces)
+        self.drawn: list[tuple[dict, Any]] = []        # (look, mesh) of every drawn object
         self.last = None
 
     def update(self, scene, *_args) -> None:
@@ -151,7 +153,7 @@ def _attach_caches(bpy, sim: SimResult, cached: list, workdir: Path, *, n_frames
 def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _Animated:
     """One Blender object per simulated object, animated by a PC2 cache where its vertex
     count is constant and by a frame-change handler where it is not."""
-    from .looks import object_material
+    from .looks import add_flow_outputs, object_material
 
     scene = bpy.context.scene
     looks = {o["id"]: o for o in job["objects"]}
@@ -170,6 +172,9 @@ def build_objects(bpy, job: dict[str, Any], sim: SimResult, workdir: Path) -> _A
         scene.collection.objects.link(ob)
         ob.pass_index = look["segmentation_id"]
         mat = object_material(look)
+        if "flow" in job["passes"]:
+            add_flow_outputs(mat)
+        animated.drawn.append((look, me))
         if is_mesh:
             me.materials.append(mat)
         else:
@@ -287,10 +292,16 @@ def configure(bpy, job: dict[str, Any]) -> dict[str, Any]:
     r.use_persistent_data = True
     vl = scene.view_layers[0]
     data = [p for p in job["passes"] if p != "rgb"]
-    vl.use_pass_z = "depth" in data
+    vl.use_pass_z = "depth" in data or "normal" in data    # normals: zero where nothing is hit
     vl.use_pass_normal = "normal" in data
-    vl.use_pass_vector = "flow" in data
+    vl.use_pass_vector = False
     vl.use_pass_object_index = "segmentation" in data
+    if "flow" in data:
+        from .flow import AOV_COVER, AOV_NEXT, AOV_PREV
+
+        for name, kind in ((AOV_NEXT, "COLOR"), (AOV_PREV, "COLOR"), (AOV_COVER, "VALUE")):
+            aov = vl.aovs.add()
+            aov.name, aov.type = name, kind
     scene.display.shading.light = "STUDIO"
     scene.display.shading.color_type = "MATERIAL"
     return {"cycles_device": c.device, "data_passes": data}
@@ -335,9 +346,14 @@ def read_exr(path: Path) -> dict[str, np.ndarray]:
     return merged
 
 
-def annotations(passes: dict[str, np.ndarray], intr: dict[str, float], data: list[str]) -> dict:
-    """Ground-truth arrays from Cycles' passes (see the module docstring for units)."""
+def annotations(passes: dict[str, np.ndarray], view: dict[str, Any], data: list[str], *,
+                first: bool = False, last: bool = False) -> dict:
+    """Ground-truth arrays from Cycles' passes and the flow AOVs (see the module docstring
+    for units); ``first`` / ``last``: the first / last rendered frame (no backward /
+    forward flow)."""
+    intr = view["intrinsics"]
     out = {}
+    missed = passes["Depth"] >= _BG_DEPTH if "Depth" in passes else None
     if "depth" in data:
         z = passes["Depth"]
         h, w = z.shape
@@ -352,14 +368,43 @@ def annotations(passes: dict[str, np.ndarray], intr: dict[str, float], data: lis
     if "normal" in data:
         n = vectors_from_blender(passes["Normal"][..., :3])
         norm = np.linalg.norm(n, axis=-1, keepdims=True)
-        out["normal"] = np.where(norm > 1e-6, n / np.maximum(norm, 1e-6), 0).astype(np.float32)
+        n = np.where(norm > 1e-6, n / np.maximum(norm, 1e-6), 0)
+        if missed is not None:       # the same first-sample background as depth and ids
+            n[missed] = 0.0
+        out["normal"] = n.astype(np.float32)
     if "flow" in data:
-        vec = passes["Vector"]
-        # Cycles' vector pass: XY = motion to the previous frame with u flipped and v up,
-        # ZW = motion to the next frame likewise (checked against projected rigid motion)
-        out["flow_forward"] = np.stack([-vec[..., 2], vec[..., 3]], -1).astype(np.float32)
-        out["flow_backward"] = np.stack([vec[..., 0], -vec[..., 1]], -1).astype(np.float32)
+        from .flow import AOV_COVER, AOV_NEXT, AOV_PREV, flow_from_aov
+
+        c2w = np.asarray(view["c2w"])
+        cover = passes[AOV_COVER]
+        cover = cover if cover.ndim == 2 else cover[..., 0]
+        for key, aov, none in (("flow_forward", AOV_NEXT, last),
+                               ("flow_backward", AOV_PREV, first)):
+            out[key] = np.zeros(cover.shape + (2,), np.float32) if none else \
+                flow_from_aov(passes[aov][..., :3], cover, c2w, intr)
     return out
+
+
+def set_flow_targets(drawn: list, sim: SimResult, frames: list[int], f: int) -> None:
+    """Point attributes ``tpa_next`` / ``tpa_prev`` of every drawn object at rendered frame
+    ``f``: where its points are at the next / previous rendered frame (world frame, m)."""
+    from .flow import AOV_NEXT, AOV_PREV, positions_at
+
+    k = frames.index(f)
+    nxt = frames[k + 1] if k + 1 < len(frames) else None
+    prv = frames[k - 1] if k > 0 else None
+    for look, me in drawn:
+        for name, g in ((AOV_NEXT, nxt), (AOV_PREV, prv)):
+            p = positions_at(sim, look, f, g).astype(np.float32)
+            attr = me.attributes.get(name)
+            if attr is not None and len(attr.data) != len(p):
+                me.attributes.remove(attr)
+                attr = None
+            if attr is None:
+                attr = me.attributes.new(name, "FLOAT_VECTOR", "POINT")
+            if len(p) == len(attr.data):
+                attr.data.foreach_set("vector", p.ravel())
+        me.update()
 
 
 def instance_stats(seg: np.ndarray, names: dict[int, str]) -> dict[str, dict[str, Any]]:
@@ -378,7 +423,8 @@ def _cpu_s() -> float:
 
 
 def _render_frame(bpy, job: dict[str, Any], v: int, f: int, vdir: Path, workdir: Path,
-                  names: dict[int, str]) -> tuple[dict[str, Any], dict[str, Any] | None]:
+                  names: dict[int, str], flow_targets=None
+                  ) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Render view ``v`` at frame ``f``: the PNG, then the annotation arrays (from the same
     Cycles render, or from a 1-sample Cycles render after a preview engine)."""
     scene = bpy.context.scene
@@ -386,6 +432,8 @@ def _render_frame(bpy, job: dict[str, Any], v: int, f: int, vdir: Path, workdir:
     data = [p for p in job["passes"] if p != "rgb"]
     t0, c0 = time.perf_counter(), _cpu_s()
     scene.frame_set(f)
+    if flow_targets is not None:
+        flow_targets(f)
     _set_engine(bpy, job["engine"], job)
     bpy.ops.render.render()
     img = bpy.data.images["Render Result"]
@@ -403,7 +451,9 @@ def _render_frame(bpy, job: dict[str, Any], v: int, f: int, vdir: Path, workdir:
         settings.color_depth = "32"
         exr = workdir / "passes.exr"
         img.save_render(str(exr), scene=scene)
-        ann = annotations(read_exr(exr), job["views"][v]["intrinsics"], data)
+        frames = job["frames"]
+        ann = annotations(read_exr(exr), job["views"][v], data, first=f == frames[0],
+                          last=f == frames[-1])
         np.savez_compressed(vdir / "annotations" / f"{f:06d}.npz", **ann)
         if "segmentation" in ann:
             stat = {"frame": f, "objects": instance_stats(ann["segmentation"], names)}
@@ -412,7 +462,8 @@ def _render_frame(bpy, job: dict[str, Any], v: int, f: int, vdir: Path, workdir:
     return timing, stat
 
 
-def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Path) -> list[dict]:
+def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Path,
+               flow_targets=None) -> list[dict]:
     """Every (view, frame); returns per-image timings (wall seconds, core-seconds)."""
     names = {o["segmentation_id"]: o["id"] for o in job["objects"] if "of" not in o}
     timings = []
@@ -424,7 +475,7 @@ def render_all(bpy, job: dict[str, Any], cams: list[Any], out: Path, workdir: Pa
             (vdir / "annotations").mkdir(parents=True, exist_ok=True)
         stats = []
         for f in job["frames"]:
-            timing, stat = _render_frame(bpy, job, v, f, vdir, workdir, names)
+            timing, stat = _render_frame(bpy, job, v, f, vdir, workdir, names, flow_targets)
             timings.append(timing)
             if stat is not None:
                 stats.append(stat)
@@ -454,7 +505,10 @@ def main(argv: list[str] | None = None) -> int:
         bpy.app.handlers.frame_change_pre.append(animated.update)
     cams = build_cameras(bpy, job)
     setup_s, setup_cpu = time.perf_counter() - t0, _cpu_s() - c0
-    timings = render_all(bpy, job, cams, out, workdir)
+    flow_targets = None
+    if "flow" in job["passes"]:
+        flow_targets = lambda f: set_flow_targets(animated.drawn, sim, job["frames"], f)  # noqa: E731
+    timings = render_all(bpy, job, cams, out, workdir, flow_targets)
     report = {"setup_wall_s": setup_s, "setup_cpu_s": setup_cpu, "frames": timings,
               "blender": bpy.app.version_string, **info}
     (workdir / "worker_report.json").write_text(json.dumps(report, indent=1), encoding="utf-8")
