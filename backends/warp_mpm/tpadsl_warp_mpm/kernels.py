@@ -386,30 +386,23 @@ def mpm_grid_update(grid: wp.array3d(dtype=wp.vec4), lo: wp.vec3i,
     grid[i, j, k] = wp.vec4(v[0], v[1], v[2], m)
 
 
-@wp.func
-def mpm_keep_out(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), p: int, dx: float,
-                 wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
-                 wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
-                 col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
-                 col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
-                 col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
-                 col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
-                 sdf_values: wp.array(dtype=float), n_col: int):
-    """Project particle p back onto the surface of every wall and collider it crossed, and
-    apply that boundary's condition to its velocity (the grid acts only at nodes)."""
+@wp.kernel
+def mpm_collider_keep_out(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
+                          body: wp.array(dtype=int), dx: float,
+                          col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
+                          col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
+                          col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
+                          col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
+                          sdf_values: wp.array(dtype=float), n_col: int):
+    """After G2P: a particle inside a collider is projected back onto its surface (along the
+    SDF gradient), the collider's condition applied to its velocity (the grid acts only at
+    nodes). Launched only where the scene has colliders."""
+    p = wp.tid()
+    if body[p] >= 0:
+        return
     xp = x[p]
     vp = v[p]
-    for a in range(3):
-        if walls[2 * a] != 0 and xp[a] < wall_lo[a]:
-            n = wp.vec3(0.0)
-            n[a] = 1.0
-            xp[a] = wall_lo[a]
-            vp = mpm_apply_bc(vp, n, wall_bc[2 * a], wall_mu[2 * a])
-        if walls[2 * a + 1] != 0 and xp[a] > wall_hi[a]:
-            n = wp.vec3(0.0)
-            n[a] = -1.0
-            xp[a] = wall_hi[a]
-            vp = mpm_apply_bc(vp, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
+    moved = int(0)
     for c in range(n_col):
         q = xp - col_center[c]
         kind = col_kind[c]
@@ -419,8 +412,10 @@ def mpm_keep_out(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3), p: int,
                                      sdf_values, 0.25 * dx)
             xp = xp - d * nc
             vp = mpm_apply_bc(vp, nc, col_bc[c], col_mu[c])
-    x[p] = xp
-    v[p] = vp
+            moved = 1
+    if moved != 0:
+        x[p] = xp
+        v[p] = vp
 
 
 # ---- grid to particles and plasticity ------------------------------------------------------
@@ -495,14 +490,10 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
             grid: wp.array3d(dtype=wp.vec4), origin: wp.vec3, dx: float, dt: float,
             safe_lo: wp.vec3, safe_hi: wp.vec3, escaped: wp.array(dtype=int),
             wall_lo: wp.vec3, wall_hi: wp.vec3, walls: wp.array(dtype=int),
-            wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float),
-            col_kind: wp.array(dtype=int), col_center: wp.array(dtype=wp.vec3),
-            col_half: wp.array(dtype=wp.vec3), col_bc: wp.array(dtype=int),
-            col_mu: wp.array(dtype=float), col_h: wp.array(dtype=float),
-            col_dims: wp.array(dtype=wp.vec3i), col_off: wp.array(dtype=int),
-            sdf_values: wp.array(dtype=float), n_col: int):
-    """Grid to particle: APIC velocity and affine matrix, advection (particles that cross a
-    wall or collider are projected back onto its surface), F update, plasticity.
+            wall_bc: wp.array(dtype=int), wall_mu: wp.array(dtype=float)):
+    """Grid to particle: APIC velocity and affine matrix, advection (a particle that crosses
+    a wall is projected back onto it, that wall's condition applied to its velocity; colliders:
+    mpm_collider_keep_out), F update, plasticity.
     Particles of projected rigid bodies (body >= 0) are advected by mpm_rigid_apply."""
     p = wp.tid()
     inv_dx = 1.0 / dx
@@ -532,7 +523,6 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
     s4 = 4.0 * inv_dx
     nC = wp.matrix_from_cols(s4 * (cx - fx[0] * nv), s4 * (cy - fx[1] * nv),
                              s4 * (cz - fx[2] * nv))
-    v[p] = nv
     C[p] = nC
     m = materials[mat[p]]
     if body[p] < 0:
@@ -541,15 +531,25 @@ def mpm_g2p(x: wp.array(dtype=wp.vec3), v: wp.array(dtype=wp.vec3),
             if xn[a] < safe_lo[a] or xn[a] > safe_hi[a]:
                 wp.atomic_add(escaped, 0, 1)
                 xn[a] = wp.clamp(xn[a], safe_lo[a], safe_hi[a])
+            if xn[a] < wall_lo[a] and walls[2 * a] != 0:
+                xn[a] = wall_lo[a]
+                n = wp.vec3(0.0)
+                n[a] = 1.0
+                nv = mpm_apply_bc(nv, n, wall_bc[2 * a], wall_mu[2 * a])
+            if xn[a] > wall_hi[a] and walls[2 * a + 1] != 0:
+                xn[a] = wall_hi[a]
+                n = wp.vec3(0.0)
+                n[a] = -1.0
+                nv = mpm_apply_bc(nv, n, wall_bc[2 * a + 1], wall_mu[2 * a + 1])
         x[p] = xn
-        mpm_keep_out(x, v, p, dx, wall_lo, wall_hi, walls, wall_bc, wall_mu, col_kind,
-                     col_center, col_half, col_bc, col_mu, col_h, col_dims, col_off,
-                     sdf_values, n_col)
+        v[p] = nv
         if m.kind == M_FLUID:
             Jp[p] = Jp[p] * (1.0 + dt * (nC[0, 0] + nC[1, 1] + nC[2, 2]))
         else:
             Fn = (wp.identity(n=3, dtype=float) + dt * nC) * F[p]
             F[p] = mpm_project(Fn, Jp[p], nC, dt, m, Jp, p)
+    else:
+        v[p] = nv
 
 
 # ---- near-rigid bodies ------------------------------------------------------------------------

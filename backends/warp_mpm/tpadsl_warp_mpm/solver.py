@@ -302,10 +302,9 @@ class MpmSolver:
         o = wp.vec3(*self.origin)
         w = self.walls
         slo, shi = wp.vec3(*self.safe_lo), wp.vec3(*self.safe_hi)
-        bounds = [wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu,
-                  self.col_kind, self.col_center, self.col_half, self.col_bc, self.col_mu,
-                  self.col_h, self.col_dims, self.col_off, self.sdf_values,
-                  len(self.colliders)]
+        walls = [wp.vec3(*w.lo), wp.vec3(*w.hi), self.walls_arr, self.wall_bc, self.wall_mu]
+        cols = [self.col_kind, self.col_center, self.col_half, self.col_bc, self.col_mu,
+                self.col_h, self.col_dims, self.col_off, self.sdf_values, len(self.colliders)]
         out = {
             "grid_zero": lambda: wp.launch(K.mpm_grid_zero, dim=dims, inputs=[self.grid, lo3],
                                            device=d),
@@ -313,11 +312,15 @@ class MpmSolver:
                 self.x, self.v, self.C, self.F, self.Jp, self.mat, self.mass, self.vol,
                 self.mat_params, o, self.dx, dt, self.grid]),
             "grid_update": lambda: wp.launch(K.mpm_grid_update, dim=dims, device=d, inputs=[
-                self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel), *bounds]),
+                self.grid, lo3, o, self.dx, dt, wp.vec3(*self.accel), *walls, *cols]),
             "g2p": lambda: wp.launch(K.mpm_g2p, dim=self.n, device=d, inputs=[
                 self.x, self.v, self.C, self.F, self.Jp, self.mat, self.body, self.mat_params,
-                self.grid, o, self.dx, dt, slo, shi, self.escaped, *bounds]),
+                self.grid, o, self.dx, dt, slo, shi, self.escaped, *walls]),
         }
+        if self.colliders:
+            out["collider_keep_out"] = lambda: wp.launch(
+                K.mpm_collider_keep_out, dim=self.n, device=d,
+                inputs=[self.x, self.v, self.body, self.dx, *cols])
         if self.n_bodies:
             out["rigid"] = lambda: self._rigid_projection(dt, slo, shi)
         return out
