@@ -1,8 +1,10 @@
 """Materials, background textures and lighting in Blender (imported only inside the worker).
 
 Looks per physics material (``plan.LOOKS``): rubber (elastic), plastic (rigid and collision
-objects), water (clear, refractive, lightly tinted), snow (bright, rough, subsurface), mud (dark,
-wet, bumpy), sand (sandy, grainy, fully rough), granular (the object's colour, rough grains).
+objects), water (clear, refractive, tinted by the object's colour, letting light through to
+what is under it), snow (bright, rough, subsurface), mud (the object's colour, wet coat,
+lumpy), sand (the object's colour, fully rough grains), granular (the object's colour, rough
+grains).
 Background presets are procedural node setups (no image files): checker, wood, marble, bricks,
 noise, plain.
 """
@@ -44,6 +46,54 @@ def _bump(nt, bsdf, *, scale: float, strength: float, detail: float = 4.0) -> No
     nt.links.new(bump.outputs["Normal"], bsdf.inputs["Normal"])
 
 
+def _grains(nt, bsdf, color) -> None:
+    """Grain shading for one sphere per particle: each grain's colour varies by +-12 %
+    (white noise of its position), and its shading normal leans towards the up axis (half
+    way), as a bed of grains a pixel or two across reads as a rough surface facing the sky
+    rather than as unlit balls."""
+    n = nt.nodes
+    geo = n.new("ShaderNodeNewGeometry")
+    up = n.new("ShaderNodeVectorMath")
+    up.operation = "ADD"
+    up.inputs[1].default_value = (0.0, 0.0, 1.0)          # Blender's up axis is z
+    nt.links.new(geo.outputs["Normal"], up.inputs[0])
+    norm = n.new("ShaderNodeVectorMath")
+    norm.operation = "NORMALIZE"
+    nt.links.new(up.outputs["Vector"], norm.inputs[0])
+    nt.links.new(norm.outputs["Vector"], bsdf.inputs["Normal"])
+    noise = n.new("ShaderNodeTexWhiteNoise")
+    noise.noise_dimensions = "3D"
+    attr = n.new("ShaderNodeAttribute")          # the grain's centre: its point position
+    attr.attribute_type = "GEOMETRY"
+    attr.attribute_name = "position"
+    nt.links.new(attr.outputs["Vector"], noise.inputs["Vector"])
+    scale = n.new("ShaderNodeMapRange")
+    scale.inputs["To Min"].default_value = 0.88
+    scale.inputs["To Max"].default_value = 1.12
+    nt.links.new(noise.outputs["Value"], scale.inputs["Value"])
+    mul = n.new("ShaderNodeMix")
+    mul.data_type = "RGBA"
+    mul.blend_type = "MULTIPLY"
+    mul.inputs["Factor"].default_value = 1.0
+    mul.inputs[6].default_value = (*color, 1.0)
+    nt.links.new(scale.outputs["Result"], mul.inputs[7])
+    nt.links.new(mul.outputs[2], bsdf.inputs["Base Color"])
+
+
+def _light_through(nt, bsdf, tint) -> None:
+    """Shadow rays pass a transparent liquid (tinted) instead of stopping at it: without
+    caustics the floor under water, and thin sheets, would otherwise be in the dark."""
+    out = next(n for n in nt.nodes if n.bl_idname == "ShaderNodeOutputMaterial")
+    path = nt.nodes.new("ShaderNodeLightPath")
+    clear = nt.nodes.new("ShaderNodeBsdfTransparent")
+    clear.inputs["Color"].default_value = (*_mix(tint, [1, 1, 1], 0.5), 1.0)
+    mix = nt.nodes.new("ShaderNodeMixShader")
+    nt.links.new(path.outputs["Is Shadow Ray"], mix.inputs["Fac"])
+    nt.links.new(bsdf.outputs["BSDF"], mix.inputs[1])
+    nt.links.new(clear.outputs["BSDF"], mix.inputs[2])
+    nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+
+
 def object_material(obj: Mapping[str, Any]) -> bpy.types.Material:
     """A material for one object from its colour, roughness (finish) and look."""
     mat = bpy.data.materials.new(f"mat_{obj['id']}")
@@ -53,22 +103,23 @@ def object_material(obj: Mapping[str, Any]) -> bpy.types.Material:
     color, rough, look = obj["color"], obj["roughness"], obj["look"]
     mat.diffuse_color = (*color, 1.0)        # what Workbench shows
     if look == "water":
-        _set(bsdf, Base_Color=_mix(color, [1, 1, 1], 0.75), Roughness=0.02, IOR=1.33,
-             Transmission_Weight=1.0)
+        tint = _mix(color, [1, 1, 1], 0.5)
+        _set(bsdf, Base_Color=tint, Roughness=0.03, IOR=1.33, Transmission_Weight=1.0)
+        _light_through(nt, bsdf, tint)
         mat.diffuse_color = (*_mix(color, [0.6, 0.8, 1.0], 0.6), 1.0)
     elif look == "snow":
         _set(bsdf, Base_Color=_mix(color, [0.95, 0.96, 1.0], 0.8), Roughness=0.85,
              Subsurface_Weight=0.3)
         _bump(nt, bsdf, scale=60.0, strength=0.15)
-    elif look == "mud":
-        _set(bsdf, Base_Color=_mix(color, [0.18, 0.11, 0.06], 0.7), Roughness=0.35)
+    elif look == "mud":     # the object's colour, wet: glossy coat over a lumpy surface
+        _set(bsdf, Base_Color=color, Roughness=0.45, Coat_Weight=0.6, Coat_Roughness=0.15)
         _bump(nt, bsdf, scale=25.0, strength=0.3)
-    elif look == "sand":
-        _set(bsdf, Base_Color=_mix(color, [0.76, 0.62, 0.40], 0.7), Roughness=1.0)
-        _bump(nt, bsdf, scale=200.0, strength=0.4, detail=2.0)
+    elif look == "sand":    # the object's colour; drawn as grains
+        _set(bsdf, Base_Color=color, Roughness=1.0, Sheen_Weight=0.3)
+        _grains(nt, bsdf, color)
     elif look == "granular":
-        _set(bsdf, Base_Color=color, Roughness=max(rough, 0.7))
-        _bump(nt, bsdf, scale=120.0, strength=0.3, detail=2.0)
+        _set(bsdf, Base_Color=color, Roughness=max(rough, 0.7), Sheen_Weight=0.2)
+        _grains(nt, bsdf, color)
     elif look == "rubber":
         _set(bsdf, Base_Color=color, Roughness=rough, Specular_IOR_Level=0.3)
     else:  # plastic

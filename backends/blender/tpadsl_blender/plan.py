@@ -237,13 +237,31 @@ def content_sphere(points: np.ndarray, domain: Mapping[str, Sequence[float]]) ->
     return centre, max(radius, 0.05)
 
 
+def fit_distance(points: np.ndarray, target: np.ndarray, back: np.ndarray, *, fov_x: float,
+                 aspect: float, margin: float = 0.1) -> float:
+    """The smallest distance [m] from ``target`` along the unit vector ``back`` at which a
+    camera looking at ``target`` sees every one of ``points`` inside the image, ``margin``
+    (a fraction of the half-width) from its edges: for a point at q = p - target with camera
+    coordinates (r.q, u.q, b.q), |r.q| <= t_x (d - b.q) and |u.q| <= t_y (d - b.q)."""
+    m = look_at(np.asarray(target) + back, target)
+    r, u, b = m[:3, 0], m[:3, 1], m[:3, 2]
+    q = np.asarray(points, float) - target
+    tx = math.tan(fov_x / 2) * (1 - margin)
+    ty = tx / max(aspect, 1e-6)
+    need = q @ b + np.maximum(np.abs(q @ r) / tx, np.abs(q @ u) / ty)
+    return float(max(need.max(), 0.0) + 1e-3) if len(q) else 1.0
+
+
 def ring_cameras(camera: Sequence[float], views: int, *, framing: str, fov_x: float,
                  aspect: float, domain: Mapping[str, Sequence[float]],
-                 content: tuple[np.ndarray, float]) -> list[np.ndarray]:
+                 content: tuple[np.ndarray, float], points: np.ndarray | None = None
+                 ) -> list[np.ndarray]:
     """``views`` cameras on a ring: view 0 at the scene's (azimuth, elevation), the others
     every 2 pi / views in azimuth at the same elevation. ``framing="grammar"`` aims at the
-    domain centre from the scene's distance; ``"fit"`` aims at the content sphere's centre from
-    the distance that fits it in the narrower field of view with a 15 % margin."""
+    domain centre from the scene's distance; ``"fit"`` aims at the content's centre, each view
+    from the distance at which ``points`` (every object over the clip) just fit its image
+    with a 10 % margin (:func:`fit_distance`; without points, the content sphere in the
+    narrower field of view with a 15 % margin)."""
     az0, el, dist = camera
     if framing == "grammar":
         lo, hi = np.asarray(domain["min"], float), np.asarray(domain["max"], float)
@@ -256,9 +274,12 @@ def ring_cameras(camera: Sequence[float], views: int, *, framing: str, fov_x: fl
     cams = []
     for k in range(views):
         az = az0 + 2 * math.pi * k / views
-        eye = np.asarray(target) + dist * np.array(
-            [math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
-        cams.append(look_at(eye, target))
+        back = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
+        d = dist
+        if framing == "fit" and points is not None and len(points):
+            d = max(fit_distance(points, np.asarray(target), back, fov_x=fov_x, aspect=aspect),
+                    0.05)
+        cams.append(look_at(np.asarray(target) + d * back, target))
     return cams
 
 

@@ -35,15 +35,20 @@ from .plan import (PASSES, RenderError, RenderFailed, RenderSettings, content_sp
 FORMAT_NAME, FORMAT_VERSION = "tpadsl.render", 1
 
 
-def _content_points(sim: SimResult, max_frames: int = 24) -> np.ndarray:
-    """A subsample of every object's points over (up to ``max_frames``) frames [m]."""
-    step = max(1, sim.n_frames // max_frames)
+def _content_points(sim: SimResult, frames: Sequence[int], max_frames: int = 24) -> np.ndarray:
+    """Every object's bounding-box corners and a subsample of its points [m] over (up to
+    ``max_frames`` of) the rendered ``frames``, the last included."""
+    frames = list(frames)
+    step = max(1, len(frames) // max_frames)
     pts = []
-    for i in list(range(0, sim.n_frames, step)) + [sim.n_frames - 1]:
+    for i in frames[::step] + frames[-1:]:
         for s in sim.frame(i).values():
             p = s.vertices if hasattr(s, "vertices") else s.positions
             if len(p):
-                pts.append(p[:: max(1, len(p) // 500)])
+                lo, hi = p.min(0), p.max(0)
+                corners = np.array([[(lo, hi)[(k >> a) & 1][a] for a in range(3)]
+                                    for k in range(8)])
+                pts += [p[:: max(1, len(p) // 500)], corners]
     return np.concatenate(pts) if pts else np.zeros((0, 3))
 
 
@@ -136,9 +141,12 @@ class RendererBlender(Renderer):
                               f"got {frames[:10]}")
         w, h = s.resolution
         intr = intrinsics(w, h, s.fov_x)
+        pts = _content_points(sim, frames)
+        lo, hi = np.asarray(looks["domain"]["min"]), np.asarray(looks["domain"]["max"])
+        pts = np.clip(pts, lo, hi) if len(pts) else pts
         cams = ring_cameras(looks["camera"], views, framing=s.framing, fov_x=s.fov_x,
                             aspect=w / h, domain=looks["domain"],
-                            content=content_sphere(_content_points(sim), looks["domain"]))
+                            content=content_sphere(pts, looks["domain"]), points=pts)
         return {
             "resolution": [w, h], "samples": s.samples, "engine": s.engine,
             "denoise": s.denoise, "passes": list(s.passes), "framing": s.framing,
@@ -293,7 +301,7 @@ class RendererBlender(Renderer):
             shutil.rmtree(old, ignore_errors=True)
 
 
-GRAIN_RADIUS_MAX = 0.015   # [m] finer particles render as grains, coarser as their surface
+GRAINS = ("sand", "granular")   # looks drawn as grains (one sphere per particle)
 
 
 def particle_radius(positions: np.ndarray) -> float:
@@ -310,8 +318,7 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
 
     A simulator's ``<id>_surface`` mesh of a particle object ``<id>`` (MPM) takes that
     object's look and segmentation id; exactly one of the two is drawn (``"draw"``): the
-    particles as grains for sand and granular material finer than :data:`GRAIN_RADIUS_MAX`,
-    else the surface. Other objects the scene does not have get a neutral look and new ids.
+    particles as grains for sand and granular material (:data:`GRAINS`), else the surface. Other objects the scene does not have get a neutral look and new ids.
     """
     by_id = {o["id"]: o for o in looks}
     missing = sorted(set(by_id) - {o.id for o in sim.objects})
@@ -327,12 +334,10 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
             if so.kind is ObjectKind.PARTICLES:
                 look["particle_radius"] = particle_radius(first[so.id].positions)
                 if f"{so.id}_surface" in ids:
-                    look["draw"] = look["look"] in ("sand", "granular") \
-                        and look["particle_radius"] <= GRAIN_RADIUS_MAX
+                    look["draw"] = look["look"] in GRAINS
         elif base in by_id and sim.object(base).kind is ObjectKind.PARTICLES:
             look = dict(by_id[base], id=so.id, of=base)
-            look["draw"] = not (look["look"] in ("sand", "granular")
-                                and particle_radius(first[base].positions) <= GRAIN_RADIUS_MAX)
+            look["draw"] = look["look"] not in GRAINS
         else:
             extra += 1
             look = {"id": so.id, "segmentation_id": extra, "pool": None, "draw": True,

@@ -280,8 +280,9 @@ def configure(bpy, job: dict[str, Any]) -> dict[str, Any]:
     c.use_adaptive_sampling = True
     c.adaptive_threshold = 0.05
     c.adaptive_min_samples = 2
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 4, 1, 2
-    c.transmission_bounces, c.transparent_max_bounces, c.volume_bounces = 6, 6, 0
+    # water needs in + out of every sheet it overlaps (thin sheets went black at 4 bounces)
+    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 8, 1, 2
+    c.transmission_bounces, c.transparent_max_bounces, c.volume_bounces = 8, 8, 0
     c.caustics_reflective = c.caustics_refractive = False
     c.sample_clamp_indirect = 2.0     # no fireflies from glass and water at a few samples
     c.use_denoising = job["denoise"]

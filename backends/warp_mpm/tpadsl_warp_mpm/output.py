@@ -14,7 +14,7 @@ import numpy as np
 
 from .materials import MaterialKind
 from .scene import is_surface
-from .surface import SurfaceExtractor, sdf_mesh
+from .surface import SurfaceExtractor, sdf_mesh, splash_surface
 
 
 class FrameWriter:
@@ -31,6 +31,7 @@ class FrameWriter:
         self.velocities = velocities
         self.surfaces = surfaces
         self.extractor = SurfaceExtractor(solver, h=solver.dx / 2)
+        self.spacing = float(np.median(solver.vol.numpy())) ** (1.0 / 3.0) if solver.n else solver.dx / 2
         taken = {o.id for o in setup.objects}
         meshes = {c.id: c.mesh for c in solver.colliders if c.mesh is not None}
         for o in setup.objects:
@@ -92,6 +93,10 @@ class FrameWriter:
                         p = idx[near]
                         verts[sid] = x[p] + np.einsum("nij,nj->ni", F[p], off)
                 else:
-                    vv, ff = self.extractor.extract(k, pos[o.id])
+                    mesh = None
+                    if o.material.kind in (MaterialKind.FLUID, MaterialKind.MUD):
+                        mesh = splash_surface(pos[o.id], self.spacing,
+                                              clamp=(s.walls.lo, s.walls.hi))
+                    vv, ff = mesh or self.extractor.extract(k, pos[o.id])
                     verts[sid], faces[sid] = vv, ff
         self.w.write_frame(positions=pos, velocities=vel, vertices=verts, faces=faces)

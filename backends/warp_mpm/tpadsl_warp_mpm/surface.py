@@ -1,5 +1,7 @@
-"""Surface meshes for rendering: marching cubes over particle volume fractions (fluids,
-granular media) or over an analytic SDF (colliders, the rest shape of solids)."""
+"""Surface meshes for rendering: for fluids and mud the smoothed SPH surface of splashsurf
+(``pysplashsurf``, when installed), else marching cubes over particle volume fractions
+(snow, granular media, broken solids), or over an analytic SDF (colliders, the rest shape of
+solids)."""
 
 from __future__ import annotations
 
@@ -79,3 +81,31 @@ class SurfaceExtractor:
         hi_grid = lo + (n - 1) * h
         v, f = _marching_cubes(field, self.threshold, lo, hi_grid, s.device)
         return v, _orient_outward(v, f)
+
+
+def splash_surface(positions: np.ndarray, spacing: float, *, smoothing_iters: int = 15,
+                   clamp: tuple | None = None):
+    """Smooth liquid surface (vertices [m], faces) of particles on a lattice of ``spacing``
+    [m] by splashsurf (Löschner et al. 2023: SPH colour field, marching cubes at a quarter of
+    the spacing, feature-weighted Laplacian smoothing); None where pysplashsurf is absent.
+    The SPH radius is that of a sphere of the particle's volume (0.62 spacing), the kernel's
+    smoothing length twice it, the iso value 0.6. ``clamp`` (lo, hi) [m]: vertices are clamped
+    into that box (the walls), so the surface ends at the floor instead of below it."""
+    try:
+        import pysplashsurf
+    except ImportError:
+        return None
+    x = np.ascontiguousarray(positions, np.float32)
+    if len(x) < 4:
+        return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32)
+    r = float(spacing) * (3.0 / (4.0 * np.pi)) ** (1.0 / 3.0)
+    mesh, _ = pysplashsurf.reconstruction_pipeline(
+        x, particle_radius=r, rest_density=1000.0, smoothing_length=2.0, cube_size=0.8,
+        iso_surface_threshold=0.6, mesh_cleanup=True, mesh_smoothing_weights=True,
+        mesh_smoothing_iters=smoothing_iters, multi_threading=True,
+        **({} if clamp is None else {"mesh_aabb_min": [float(a) for a in clamp[0]],
+                                     "mesh_aabb_max": [float(a) for a in clamp[1]],
+                                     "mesh_aabb_clamp_vertices": True}))
+    v = np.asarray(mesh.mesh.vertices, np.float32).reshape(-1, 3)
+    f = np.asarray(mesh.mesh.triangles, np.int64).astype(np.int32).reshape(-1, 3)
+    return v, _orient_outward(v, f)
