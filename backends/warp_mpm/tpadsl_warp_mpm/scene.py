@@ -139,24 +139,64 @@ def read_scene(scene: Mapping[str, Any]) -> SceneSetup:
                       fps=fps)
 
 
-def grid_for(setup: SceneSetup, *, resolution: int, floor_margin: float):
+def scene_dx(setup: SceneSetup, *, resolution: int | str, cells_across: float) -> float:
+    """Grid spacing [m]: ``resolution`` cells along the domain's longest side, or with
+    ``resolution="auto"`` ``cells_across`` cells across the smallest extent of the smallest
+    simulated object."""
+    if resolution != "auto":
+        return float((setup.domain_hi - setup.domain_lo).max()) / int(resolution)
+    small = min(float(o.size.min()) for o in setup.objects if not o.collider)
+    return small / float(cells_across)
+
+
+def reach_box(setup: SceneSetup, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """A box [m] holding every place the simulated material can get to in ``duration`` [s]:
+    each object's box, widened sideways by how far it can travel and spread (its horizontal
+    speed plus the speed sqrt(2 g h) of falling from its top, over the duration, plus its
+    size) and raised by how high its upward speed throws it (plus its size)."""
+    g = max(float(np.linalg.norm(setup.accel)), 1e-6)
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for o in setup.objects:
+        if o.collider:
+            continue
+        top = float(o.center[1] + 0.5 * o.size[1] - setup.domain_lo[1])
+        side = (float(np.hypot(o.velocity[0], o.velocity[2])) + np.sqrt(2 * g * max(top, 0.0))
+                + float(np.linalg.norm(setup.accel - [0, setup.accel[1], 0]))
+                * duration) * duration + float(o.size.max())
+        up = max(float(o.velocity[1]), 0.0) ** 2 / (2 * g) + float(o.size.max())
+        lo = np.minimum(lo, o.center - 0.5 * o.size - [side, 0.0, side])
+        hi = np.maximum(hi, o.center + 0.5 * o.size + [side, up, side])
+    return lo, hi
+
+
+def grid_for(setup: SceneSetup, *, resolution: int | str, floor_margin: float,
+             cells_across: float = 10.0, duration: float | None = None,
+             max_nodes: int = 24_000_000):
     """(dx, origin, shape, walls) of the grid of a scene.
 
-    ``resolution`` cells span the domain's longest side. With a Box boundary the walls are the
-    domain's faces; with a Floor only the floor (domain min y) is the scene's boundary, and
-    the grid extends ``floor_margin`` x the domain size beyond the domain sideways and upwards,
-    closed by far walls of the same condition.
+    ``dx`` from :func:`scene_dx`. With a Box boundary the walls are the domain's faces; with a
+    Floor only the floor (domain min y) is the scene's boundary, and the grid covers where the
+    material can go in ``duration`` [s] (:func:`reach_box`; the whole clip when None), no
+    further than ``floor_margin`` x the domain size beyond the domain sideways and upwards,
+    closed by far walls of the same condition there. Where the grid would exceed
+    ``max_nodes`` nodes, dx grows until it does not (``setup.extra["dx_capped"]`` says so).
     """
     lo, hi = setup.domain_lo, setup.domain_hi
     ext = hi - lo
-    dx = float(ext.max()) / resolution
+    dx = scene_dx(setup, resolution=resolution, cells_across=cells_across)
     if setup.boundary == "floor":
         m = floor_margin * ext
         wlo = np.array([lo[0] - m[0], lo[1], lo[2] - m[2]])
         whi = hi + m
+        rlo, rhi = reach_box(setup, setup.n_frames / setup.fps if duration is None else duration)
+        wlo = np.maximum(wlo, [rlo[0], lo[1], rlo[2]])
+        whi = np.maximum(np.minimum(whi, rhi), wlo + 4 * dx)
     else:
         wlo, whi = lo.copy(), hi.copy()
     pad = 3
+    while np.prod(np.ceil((whi - wlo) / dx) + 2 * pad + 1) > max_nodes:
+        dx *= 1.1
+        setup.extra["dx_capped"] = True
     origin = wlo - pad * dx
     shape = np.ceil((whi - wlo) / dx).astype(int) + 2 * pad + 1
     walls = Walls(lo=tuple(wlo), hi=tuple(whi), condition=setup.condition,

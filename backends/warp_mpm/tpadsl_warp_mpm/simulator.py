@@ -43,13 +43,23 @@ class SimulatorWarpMpm(Simulator):
     requires: ClassVar[tuple[str, ...]] = ("warp",)
     install_names: ClassVar[Mapping[str, str]] = {"warp": "warp-lang"}
 
-    def __init__(self, *, resolution: int = 64, ppc: int = 2, cfl: float = 0.4,
+    def __init__(self, *, resolution: int | str = "auto", cells_across: float = 10.0,
+                 max_nodes: int = 24_000_000, ppc: int = 2, cfl: float = 0.4,
                  wave_cfl: float = 0.4, duration: float | None = None, surfaces: bool = True,
                  floor_margin: float = 0.5, max_substeps: int = 4000, sort_every: int = 4,
                  use_graph: bool = True, velocities: bool = True, rigid_projection: bool = False,
                  geometry: str = "auto"):
-        if not (isinstance(resolution, int) and 8 <= resolution <= 1024):
-            raise BackendError(f"warp-mpm: resolution must be an int in [8, 1024], got {resolution!r}")
+        if isinstance(resolution, str) and resolution.isdigit():
+            resolution = int(resolution)
+        if resolution != "auto" and not (isinstance(resolution, int) and 8 <= resolution <= 1024):
+            raise BackendError(f"warp-mpm: resolution must be 'auto' or an int in [8, 1024], "
+                               f"got {resolution!r}")
+        if not (isinstance(cells_across, (int, float)) and 2 <= cells_across <= 200):
+            raise BackendError(f"warp-mpm: cells_across must be a number in [2, 200], got "
+                               f"{cells_across!r}")
+        if not (isinstance(max_nodes, int) and max_nodes >= 1000):
+            raise BackendError(f"warp-mpm: max_nodes must be an int >= 1000, got {max_nodes!r}")
+        self.cells_across, self.max_nodes = float(cells_across), max_nodes
         if not (isinstance(ppc, int) and 1 <= ppc <= 4):
             raise BackendError(f"warp-mpm: ppc must be an int in [1, 4], got {ppc!r}")
         if not (0 < cfl <= 1 and 0 < wave_cfl <= 1):
@@ -86,7 +96,9 @@ class SimulatorWarpMpm(Simulator):
 
         setup = read_scene(scene)
         dx, origin, shape, walls = grid_for(setup, resolution=self.resolution,
-                                            floor_margin=self.floor_margin)
+                                            floor_margin=self.floor_margin,
+                                            cells_across=self.cells_across,
+                                            duration=self.duration, max_nodes=self.max_nodes)
         geometry = self._geometry()
         raw = {str(o.get("id")): o for o in scene["objects"]}
         grids = {}
@@ -153,6 +165,10 @@ class SimulatorWarpMpm(Simulator):
             "grid_origin": solver.origin.tolist(), "grid_shape": list(solver.shape),
             "geometry": self._geometry(), "ppc": self.ppc, "cfl": self.cfl, "wave_cfl": self.wave_cfl,
             "n_particles": solver.n, "gravity": setup.accel.tolist(),
+            "resolution": self.resolution, "cells_across": self.cells_across,
+            "dx_capped": bool(setup.extra.get("dx_capped")),
+            "particles": {o.id: int(np.count_nonzero(solver.owner_np == k))
+                          for k, o in enumerate(dyn)},
             "boundary": setup.boundary, "condition": setup.condition,
             "friction": setup.friction, "walls": {"lo": list(solver.walls.lo),
                                                   "hi": list(solver.walls.hi)},
