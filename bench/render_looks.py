@@ -1,11 +1,12 @@
 """Do particle materials read as the material? Luminance and framing on sampled MPM scenes.
 
-    .venv/bin/python bench/render_looks.py [--scenes 20] [--resolution 256] [--sim-resolution 32]
+    .venv/bin/python bench/render_looks.py [--scenes 20] [--resolution 256] [--cells-across 6]
                                            [--duration 0.5] [--out DIR]
 
 Samples scenes of the default grammar (seed 0) until ``--scenes`` of them are simulated by the
 MPM family and hold a fluid, sand, snow, mud or granular object; simulates each with warp-mpm
-on the CPU (``--sim-resolution`` cells along the domain, ``--duration`` seconds) and renders one
+on the CPU (``resolution="auto"``: ``--cells-across`` cells across the smallest object;
+``--sim-resolution N`` for N cells along the domain instead; ``--duration`` seconds) and renders one
 view of the first and last frame at ``--resolution``^2 with every pass. For each such object and
 frame it prints the mean luminance over its segmentation mask (sRGB decoded to linear, Rec. 709
 weights) against that of a floor-lit grey card of the same colour: a flat, fully rough square
@@ -82,7 +83,8 @@ def measure(scene, args, tmp: Path, log) -> tuple[int, list[str]]:
     from tpadsl_blender.kinematic import write_kinematic_result
 
     bad = []
-    sim_b = load_backend("warp-mpm", resolution=args.sim_resolution, duration=args.duration)
+    sim_b = load_backend("warp-mpm", resolution=args.sim_resolution or "auto",
+                         cells_across=args.cells_across, duration=args.duration)
     sim_b.prepare(cache_dir=tmp / "cache", device="cpu")
     t0 = time.perf_counter()
     sim = sim_b.run(scene, out_dir=tmp / "sim", device="cpu")
@@ -126,7 +128,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=20)
     ap.add_argument("--resolution", type=int, default=256)
-    ap.add_argument("--sim-resolution", type=int, default=32)
+    ap.add_argument("--cells-across", type=float, default=6.0)
+    ap.add_argument("--sim-resolution", type=int, default=None)
     ap.add_argument("--duration", type=float, default=0.5)
     ap.add_argument("--out", type=Path, default=None, help="keep renders here")
     args = ap.parse_args(argv)

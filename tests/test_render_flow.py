@@ -127,3 +127,64 @@ def test_background_normals_are_zero(flow_render):
         miss = np.isinf(ann["depth"])
         assert not ann["normal"][miss].any()
         assert not ann["flow_forward"][ann["segmentation"] == 0].any()
+
+
+# ---- looks: particle materials are not darker than a grey card of their colour ------------
+
+
+def _linear_luminance(png, mask):
+    from test_render import read_png
+
+    rgb = read_png(png).astype(np.float64) / 255.0
+    lin = np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+    return float((lin @ np.array([0.2126, 0.7152, 0.0722]))[mask].mean())
+
+
+@pytest.mark.parametrize("material", ["fluid", "mud", "snow"])
+def test_particle_surface_is_not_darker_than_a_floor_lit_card(tmp_path, base_scene,  # noqa: F811
+                                                             material):
+    """A blob of particles with its re-meshed surface (as warp-mpm writes it) against a flat,
+    fully rough card of the same colour lying on the same floor under the same light: mean
+    linear luminance over each one's segmentation mask."""
+    import trimesh
+
+    from tpadsl_blender.kinematic import write_kinematic_result
+
+    color = [0.2, 0.45, 0.8]
+    blob = {"position": [0.0, 0.2, 0.0], "size": [0.4] * 3, "material": material,
+            "color": color, "color_label": "Blue"}
+    scene = make_scene(base_scene, [blob], texture="plain")
+    prov = Provenance(simulator="test", simulator_version="0", device="cpu",
+                      scene_sha256=hash_scene(scene))
+    surf = trimesh.creation.icosphere(subdivisions=3, radius=0.2)
+    g = np.linspace(-0.18, 0.18, 8)
+    pts = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    with SimResultWriter(result_dir(tmp_path / "s"), fps=FPS, provenance=prov) as w:
+        w.add_particles("TargetObj_0")
+        w.add_mesh("TargetObj_0_surface")
+        w.write_frame(positions={"TargetObj_0": pts + [0, 0.2, 0]},
+                      vertices={"TargetObj_0_surface": surf.vertices + [0, 0.2, 0]},
+                      faces={"TargetObj_0_surface": surf.faces})
+        w.set_timing(wall_s=0.0, substeps=1, dt=1 / FPS)
+    card = make_scene(base_scene, [{"position": [0.0, 0.01, 0.0], "size": [0.4, 0.02, 0.4],
+                                    "material": "rigid", "color": color, "color_label": "Blue",
+                                    "shape": "cube"}], texture="plain")
+    node = next(n for n in _walk(card["tree"]) if n.get("id") == "TargetObj_0")
+    node["attributes"]["Appearance"]["finish"] = {"label": "Matte", "value": 1.0}
+    lum = []
+    for sc, sim, name in ((scene, w.close(), "blob"),
+                          (card, write_kinematic_result(card, tmp_path / "c", n_frames=1), "card")):
+        res = load_backend("blender", samples=4).render(
+            sc, sim, out_dir=tmp_path / name, views=1, device="cpu",
+            passes=("rgb", "segmentation"), resolution=(48, 48))
+        seg = np.load(res.out_dir / "view_00" / "annotations" / "000000.npz")["segmentation"]
+        assert (seg == 1).sum() > 40
+        lum.append(_linear_luminance(res.out_dir / "view_00" / "rgb" / "000000.png", seg == 1))
+    print(f"{material}: luminance {lum[0]:.3f}, card {lum[1]:.3f} ({lum[0] / lum[1]:.2f}x)")
+    assert lum[0] >= lum[1], f"{material}: luminance {lum[0]:.3f} < card {lum[1]:.3f}"
+
+
+def _walk(tree):
+    yield tree
+    for c in tree.get("children", ()):
+        yield from _walk(c)
