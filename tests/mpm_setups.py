@@ -117,3 +117,73 @@ def sand_wedge(beta_deg, *, phi=30.0, cells=12, seconds=0.6, device="cpu"):
         s.advance(0.02)
         s.check(frame=f)
     return before, measure(s.positions())
+
+
+def mpm_scene(material="fluid", boundary="floor", condition="slip", frames=12, **phys):
+    """A valid scene file dict (edited from the first sampled scene of the default grammar,
+    seed 0): one 0.24 m sphere ``blob`` of ``material`` at (0, 0.4, 0) moving at 0.5 m/s along
+    x, one static cylinder ``post`` (0.15 x 0.2 x 0.15 m at (0.3, 0.1, 0)), domain 1 x 1 x 1 m,
+    the given Boundary and Temporal.total_frames at 24 fps; ``phys`` sets Physics features."""
+    import copy
+    from pathlib import Path
+
+    from tpadsl.compiler import compile_file
+    from tpadsl.sampler import Sampler
+
+    base = _base_scene(Path(__file__).resolve().parent.parent / "grammar" / "tpa_net.tpa",
+                       compile_file, Sampler)
+    s = copy.deepcopy(base)
+    nodes = {}
+    stack = [s["tree"]]
+    while stack:
+        n = stack.pop()
+        nodes[n["id"]] = n
+        stack.extend(n.get("children", ()))
+    feat = lambda v: {"label": str(v), "value": v}  # noqa: E731
+    env = nodes[s["environment"]]["attributes"]
+    env["Boundary"].update(boundary=feat(boundary), condition=feat(condition), friction=feat(0.2))
+    env["ExternalForce"]["force_value"] = feat([0.0, -9.81, 0.0])
+    env["Temporal"].update(total_frames=feat(frames), fps=feat(24.0))
+    s["domain"] = {"min": [-0.5, 0.0, -0.5], "max": [0.5, 1.0, 0.5]}
+    blob, post = (next(o for o in s["objects"] if o["id"] == i)
+                  for i in ("TargetObj_0", "CollisionObj_0"))
+    blob["binds"].update(material=material, position=[0.0, 0.4, 0.0], size=[0.24] * 3)
+    blob["velocity"] = [0.5, 0.0, 0.0]
+    post["binds"].update(position=[0.3, 0.1, 0.0], size=[0.15, 0.2, 0.15])
+    physics = nodes["TargetObj_0"]["attributes"]["Physics"]
+    physics.update(material=feat(material), density=feat(1000.0), friction=feat(0.3),
+                   **{k: feat(v) for k, v in phys.items()})
+    nodes["TargetObj_0"]["attributes"]["Shape"]["shape"] = feat("sphere")
+    nodes["CollisionObj_0"]["attributes"]["Shape"]["shape"] = feat("cylinder")
+    tar = next(n for n in nodes.values() if n["symbol"] == "TarObjSet")
+    tar["children"] = [c for c in tar["children"] if c["id"] == "TargetObj_0"]
+    s["objects"] = [blob, post]
+    ids = {"TargetObj_0", "CollisionObj_0"}
+    dyn = s["dynamic"]
+    dyn["roles"] = {r: i for r, i in dyn["roles"].items() if i in ids}
+    dyn["constraints"] = [c for c in dyn["constraints"]
+                          if all(op.get("ref", {"object": None})["object"] in ids | {None}
+                                 for op in c["operands"])]
+    s["reassigned"] = [r for r in s.get("reassigned", []) if r.get("object") in ids]
+    s["simulator"] = "mpm"
+    return s
+
+
+_BASE = {}
+
+
+def _base_scene(grammar, compile_file, sampler_cls):
+    if "scene" not in _BASE:
+        _BASE["scene"] = sampler_cls(compile_file(grammar)).sample(seed=0, index=0)
+    return _BASE["scene"]
+
+
+def scene_node(scene: dict, node_id: str) -> dict:
+    """The tree node of a scene dict with id ``node_id``."""
+    stack = [scene["tree"]]
+    while stack:
+        n = stack.pop()
+        if n["id"] == node_id:
+            return n
+        stack.extend(n.get("children", ()))
+    raise KeyError(node_id)

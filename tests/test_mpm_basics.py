@@ -73,31 +73,11 @@ def test_mass_exact_and_momentum_conserved_without_gravity_and_walls(mpm_device)
 
 
 def _scene(material="fluid", boundary="floor", condition="slip", frames=12, **phys):
-    """A minimal hand-written scene: one cube of ``material`` above the floor, one collider."""
-    physics = {"material": {"value": material}, "density": {"value": 1000.0},
-               "friction": {"value": 0.3}, **{k: {"value": v} for k, v in phys.items()}}
-    return {
-        "format": "tpadsl.scene", "domain": {"min": [-0.5, 0.0, -0.5], "max": [0.5, 1.0, 0.5]},
-        "environment": "Env_0",
-        "objects": [
-            {"id": "blob", "pool": "target", "static": False,
-             "binds": {"material": material, "position": [0.0, 0.4, 0.0],
-                       "size": [0.24, 0.24, 0.24]}, "velocity": [0.5, 0.0, 0.0]},
-            {"id": "post", "pool": "collision", "static": True,
-             "binds": {"position": [0.3, 0.1, 0.0], "size": [0.15, 0.2, 0.15]},
-             "velocity": [0.0, 0.0, 0.0]},
-        ],
-        "tree": {"id": "Scene#0", "children": [
-            {"id": "Env_0", "attributes": {
-                "Boundary": {"boundary": {"value": boundary}, "condition": {"value": condition},
-                             "friction": {"value": 0.2}},
-                "ExternalForce": {"force_value": {"value": [0.0, -9.81, 0.0]}},
-                "Temporal": {"total_frames": {"value": frames}, "fps": {"value": 24.0}}}},
-            {"id": "blob", "attributes": {"Shape": {"shape": {"value": "sphere"}},
-                                          "Physics": physics}},
-            {"id": "post", "attributes": {"Shape": {"shape": {"value": "cylinder"}}}},
-        ]},
-    }
+    """A valid scene: one 0.24 m sphere ``blob`` of ``material`` above the floor, one
+    cylinder collider ``post`` (tests/mpm_setups.mpm_scene)."""
+    from mpm_setups import mpm_scene
+
+    return mpm_scene(material, boundary, condition, frames, **phys)
 
 
 def test_scene_run_writes_result(tmp_path):
@@ -107,21 +87,21 @@ def test_scene_run_writes_result(tmp_path):
     res = sim.run(scene, out_dir=tmp_path / "out", device="cpu")
     assert isinstance(res, SimResult) and res.n_frames == 12
     ids = [o.id for o in res.objects]
-    assert ids == ["post", "blob", "blob_surface"]
+    assert ids == ["CollisionObj_0", "TargetObj_0", "TargetObj_0_surface"]
     assert res.provenance.simulator == "warp-mpm" and res.provenance.device == "cpu"
-    assert res.parameters["materials"]["blob"]["model"] == "fluid"
+    assert res.parameters["materials"]["TargetObj_0"]["model"] == "fluid"
     last = res.frame(-1)
-    x = last["blob"].positions
-    assert x.shape == res.frame(0)["blob"].positions.shape
+    x = last["TargetObj_0"].positions
+    assert x.shape == res.frame(0)["TargetObj_0"].positions.shape
     assert x[:, 1].min() >= -0.05 and x[:, 1].max() < 0.4    # fell and stayed above the floor
-    post = last["post"].vertices
+    post = last["CollisionObj_0"].vertices
     inside = (np.abs(x[:, 0] - 0.3) < 0.06) & (np.abs(x[:, 2]) < 0.06) & (x[:, 1] < 0.17)
     assert not inside.any()                                   # the collider kept fluid out
-    surf = last["blob_surface"]
+    surf = last["TargetObj_0_surface"]
     assert len(surf.faces) > 20 and post.shape[1] == 3
     a, b, c = (surf.vertices[surf.faces[:, i]].astype(np.float64) for i in range(3))
     enclosed = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
-    assert enclosed > 0.2 * last["blob"].positions.shape[0] * (1.0 / 48) ** 3   # outward faces
+    assert enclosed > 0.2 * last["TargetObj_0"].positions.shape[0] * (1.0 / 48) ** 3   # outward faces
     lo, hi = surf.vertices.min(0), surf.vertices.max(0)
     assert (lo > x.min(0) - 0.1).all() and (hi < x.max(0) + 0.1).all()
 
@@ -132,12 +112,12 @@ def test_elastic_and_rigid_surfaces_follow_particles(tmp_path):
         res = sim.run(_scene(mat, youngs_modulus=2e5, poisson_ratio=0.3),
                       out_dir=tmp_path / mat, device="cpu")
         first, last = res.frame(0), res.frame(-1)
-        assert res.object("blob_surface").topology.value == "constant"
-        dv = last["blob_surface"].vertices.mean(0) - first["blob_surface"].vertices.mean(0)
-        dx = last["blob"].positions.mean(0) - first["blob"].positions.mean(0)
+        assert res.object("TargetObj_0_surface").topology.value == "constant"
+        dv = last["TargetObj_0_surface"].vertices.mean(0) - first["TargetObj_0_surface"].vertices.mean(0)
+        dx = last["TargetObj_0"].positions.mean(0) - first["TargetObj_0"].positions.mean(0)
         assert np.abs(dv - dx).max() < 0.03
         if mat == "rigid":   # shape preserved: pairwise distances of the particles
-            a, b = first["blob"].positions, last["blob"].positions
+            a, b = first["TargetObj_0"].positions, last["TargetObj_0"].positions
             da = np.linalg.norm(a[:50, None] - a[None, :50], axis=-1)
             db = np.linalg.norm(b[:50, None] - b[None, :50], axis=-1)
             assert np.abs(da - db).max() < 1e-3
@@ -163,7 +143,9 @@ def test_bad_input_is_a_clear_error(tmp_path):
         sim.run(_scene("plasma"), out_dir=tmp_path, device="cpu")
     bad = _scene("fluid")
     bad["objects"][0]["binds"]["size"] = [0.1, -1, 0.1]
-    with pytest.raises(BackendError, match="size must be positive"):
+    from tpadsl.errors import SceneFormatError
+
+    with pytest.raises(SceneFormatError, match="sizes must be positive"):   # the Scene loader
         sim.run(bad, out_dir=tmp_path, device="cpu")
     with pytest.raises(BackendError, match="device"):
         sim.run(_scene("fluid"), out_dir=tmp_path, device="tpu")
@@ -256,16 +238,18 @@ def test_mesh_collider_is_a_sampled_sdf(tmp_path, monkeypatch):
     scene["objects"][0]["binds"].update(position=[0.0, 0.55, 0.0], size=[0.14, 0.14, 0.14])
     scene["objects"][0]["velocity"] = [0.0, 0.0, 0.0]
     scene["objects"][1]["binds"].update(position=[0.0, 0.15, 0.0], size=[0.5, 0.3, 0.5])
-    scene["tree"]["children"][2]["attributes"]["Shape"]["shape"]["value"] = f"file:{cup}"
+    from mpm_setups import scene_node
+
+    scene_node(scene, "CollisionObj_0")["attributes"]["Shape"]["shape"]["value"] = f"file:{cup}"
     sim = load_backend("warp-mpm", resolution=40, geometry="assets")
     res = sim.run(scene, out_dir=tmp_path / "out", device="cpu")
     col = res.parameters["colliders"][0]
-    assert col["shape"] == "grid" and col["id"] == "post"
+    assert col["shape"] == "grid" and col["id"] == "CollisionObj_0"
     assert col["grid_spacing"] <= 0.5 / 40 + 1e-9
-    post = res.frame(0)["post"].vertices          # the cup's own mesh, written as is
+    post = res.frame(0)["CollisionObj_0"].vertices          # the cup's own mesh, written as is
     assert post[:, 1].min() == pytest.approx(0.0, abs=1e-3)
     assert post[:, 1].max() == pytest.approx(0.3, abs=1e-3)
-    x = res.frame(-1)["blob"].positions
+    x = res.frame(-1)["TargetObj_0"].positions
     r = np.hypot(x[:, 0], x[:, 2])
     # the cup is 0.5 m wide: inner radius 0.175, base top at 0.075, rim at 0.3
     assert np.mean(r < 0.18) > 0.95

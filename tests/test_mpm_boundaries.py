@@ -72,5 +72,5 @@ def test_scene_floor_is_where_the_renderer_draws_it(tmp_path):
     res = sim.run(_scene("fluid", boundary="floor", frames=24), out_dir=tmp_path / "o",
                   device="cpu")
     dx = res.parameters["dx"]
-    ys = np.array([res.frame(f)["blob"].positions[:, 1].min() for f in range(res.n_frames)])
+    ys = np.array([res.frame(f)["TargetObj_0"].positions[:, 1].min() for f in range(res.n_frames)])
     assert ys.min() >= -0.05 * dx and ys[-1] < 0.6 * dx

@@ -12,11 +12,12 @@ pytest.importorskip("tpadsl_warp_mpm")
 from test_mpm_basics import _scene  # noqa: E402
 
 from tpadsl.backends import BackendError, load_backend  # noqa: E402
+from tpadsl.scene import as_scene  # noqa: E402
 from tpadsl_warp_mpm.scene import grid_for, read_scene, reach_box  # noqa: E402
 
 
 def test_auto_dx_resolves_the_smallest_object_and_grid_skips_empty_space():
-    setup = read_scene(_scene("fluid", boundary="floor", frames=12))       # 0.24 m blob
+    setup = read_scene(as_scene(_scene("fluid", boundary="floor", frames=12)))   # 0.24 m blob
     dx, origin, shape, walls = grid_for(setup, resolution="auto", floor_margin=0.5,
                                         cells_across=12, duration=0.1)
     assert dx == pytest.approx(0.24 / 12)
@@ -34,7 +35,7 @@ def test_auto_dx_resolves_the_smallest_object_and_grid_skips_empty_space():
 
 
 def test_node_cap_coarsens_the_grid_and_says_so():
-    setup = read_scene(_scene("fluid", boundary="box"))
+    setup = read_scene(as_scene(_scene("fluid", boundary="box")))
     dx, _, shape, _ = grid_for(setup, resolution="auto", floor_margin=0.5, cells_across=40,
                                max_nodes=200_000)
     assert np.prod(shape) <= 200_000 and dx > 0.24 / 40 and setup.extra["dx_capped"]

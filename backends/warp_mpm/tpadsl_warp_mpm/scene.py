@@ -1,4 +1,4 @@
-"""From a scene file (dict) to an :class:`~tpadsl_warp_mpm.solver.MpmSolver` set-up.
+"""From a typed scene (:class:`tpadsl.scene.Scene`) to an :class:`~tpadsl_warp_mpm.solver.MpmSolver` set-up.
 
 Reads the environment node (Boundary.boundary/condition/friction, ExternalForce.force_value,
 Temporal.total_frames/fps), every object's binds (position, size, material), its feature
@@ -10,7 +10,7 @@ sampled grids from tpadsl.assets for meshes).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
@@ -18,6 +18,10 @@ from tpadsl.backends import BackendError
 
 from .materials import MaterialKind, MaterialSpec, material_from_features
 from .solver import Collider, Walls
+
+if TYPE_CHECKING:
+    from tpadsl.scene import Scene
+    from tpadsl.scenetypes import SceneObject as TypedObject
 
 
 @dataclass(slots=True)
@@ -51,28 +55,6 @@ class SceneSetup:
     extra: dict = field(default_factory=dict)
 
 
-def _tree_nodes(tree: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
-    out: dict[str, Mapping[str, Any]] = {}
-    stack = [tree]
-    while stack:
-        node = stack.pop()
-        if not isinstance(node, Mapping):
-            continue
-        if "id" in node:
-            out[str(node["id"])] = node
-        stack.extend(node.get("children", ()) or ())
-    return out
-
-
-def _features(node: Mapping[str, Any] | None) -> dict[str, dict[str, Any]]:
-    """{attribute: {feature: value}} of a tree node."""
-    out: dict[str, dict[str, Any]] = {}
-    for attr, feats in ((node or {}).get("attributes") or {}).items():
-        out[attr] = {f: (v.get("value") if isinstance(v, Mapping) else v)
-                     for f, v in (feats or {}).items()}
-    return out
-
-
 def _vec(v: Any, what: str, n: int = 3) -> np.ndarray:
     try:
         a = np.asarray(v, dtype=np.float64).reshape(n)
@@ -83,60 +65,53 @@ def _vec(v: Any, what: str, n: int = 3) -> np.ndarray:
     return a
 
 
-def read_scene(scene: Mapping[str, Any]) -> SceneSetup:
-    """Parse a scene dict; raises :class:`BackendError` naming the bad field."""
-    if not isinstance(scene, Mapping) or not isinstance(scene.get("objects"), list):
-        raise BackendError("scene: not a tpadsl scene (no 'objects' list)")
-    nodes = _tree_nodes(scene.get("tree") or {})
-    env = _features(nodes.get(str(scene.get("environment", ""))))
-    dom = scene.get("domain") or {"min": [-1.5, 0.0, -1.5], "max": [1.5, 3.0, 1.5]}
-    lo, hi = _vec(dom.get("min"), "domain.min"), _vec(dom.get("max"), "domain.max")
-    if not (hi > lo).all():
-        raise BackendError(f"scene: empty domain {lo.tolist()} .. {hi.tolist()}")
-    bnd = env.get("Boundary", {})
-    boundary = str(bnd.get("boundary", "floor")).lower()
-    condition = str(bnd.get("condition", "slip")).lower()
+def _physics(o: "TypedObject") -> dict[str, Any]:
+    """An object's Physics.* feature values by feature name; its bound material wins."""
+    phys = {k.partition(".")[2]: f.value for k, f in o.node.features()
+            if k.startswith("Physics.")}
+    if o.material is not None:
+        phys["material"] = o.material
+    return phys
+
+
+def read_scene(scene: "Scene") -> SceneSetup:
+    """What the simulator needs from a typed :class:`tpadsl.scene.Scene` (validated where it
+    was loaded); raises :class:`BackendError` naming a value this backend cannot use."""
+    lo, hi = _vec(scene.domain.min, "domain.min"), _vec(scene.domain.max, "domain.max")
+    env = scene.environment
+    boundary, condition = str(env.boundary).lower(), str(env.condition).lower()
     if boundary not in ("box", "floor"):
         raise BackendError(f"scene: Boundary.boundary must be 'box' or 'floor', got {boundary!r}")
     if condition not in ("sticky", "slip", "separate"):
         raise BackendError(f"scene: Boundary.condition must be sticky/slip/separate, got "
                            f"{condition!r}")
-    friction = float(bnd.get("friction", 0.0) or 0.0)
-    force = env.get("ExternalForce", {}).get("force_value", [0.0, -9.81, 0.0])
-    accel = _vec(force, "ExternalForce.force_value")
-    temporal = env.get("Temporal", {})
-    fps = float(temporal.get("fps", 24.0) or 24.0)
-    n_frames = int(temporal.get("total_frames", 48) or 48)
-    if fps <= 0 or n_frames < 1:
-        raise BackendError(f"scene: Temporal fps={fps}, total_frames={n_frames} are invalid")
+    if env.fps <= 0 or env.total_frames < 1:
+        raise BackendError(f"scene: Temporal fps={env.fps}, total_frames={env.total_frames} "
+                           f"are invalid")
     objects = []
-    for i, o in enumerate(scene["objects"]):
-        oid = str(o.get("id", f"object_{i}"))
-        feats = _features(nodes.get(oid))
-        binds = o.get("binds") or {}
-        phys = dict(feats.get("Physics", {}))
-        if "material" in binds:
-            phys["material"] = binds["material"]
-        shape = str(feats.get("Shape", {}).get("shape", binds.get("shape", "cube")))
-        collider = bool(o.get("static")) or o.get("pool") == "collision"
+    for o in scene.objects:
+        phys = _physics(o)
+        collider = bool(o.static) or o.pool == "collision"
         obj = SceneObject(
-            id=oid, shape=shape, center=_vec(binds.get("position"), f"{oid}.position"),
-            size=_vec(binds.get("size"), f"{oid}.size"),
-            velocity=_vec(o.get("velocity", [0, 0, 0]), f"{oid}.velocity"),
-            static=bool(o.get("static")), collider=collider,
+            id=o.id, shape=str(o.shape or "cube"), center=_vec(o.position, f"{o.id}.position"),
+            size=_vec(o.size, f"{o.id}.size"),
+            velocity=_vec(o.velocity if o.velocity is not None else (0, 0, 0),
+                          f"{o.id}.velocity"),
+            static=bool(o.static), collider=collider,
             friction=float(phys["friction"]) if phys.get("friction") is not None else None)
         if (obj.size <= 0).any():
-            raise BackendError(f"scene: {oid}.size must be positive, got {obj.size.tolist()}")
+            raise BackendError(f"scene: {o.id}.size must be positive, got {obj.size.tolist()}")
         if not collider:
             if "material" not in phys:
-                raise BackendError(f"scene: object {oid!r} has no material")
-            obj.material = material_from_features(phys, where=f"object {oid!r}")
+                raise BackendError(f"scene: object {o.id!r} has no material")
+            obj.material = material_from_features(phys, where=f"object {o.id!r}")
         objects.append(obj)
     if not any(not o.collider for o in objects):
         raise BackendError("scene: no dynamic object to simulate")
     return SceneSetup(objects=objects, domain_lo=lo, domain_hi=hi, boundary=boundary,
-                      condition=condition, friction=friction, accel=accel, n_frames=n_frames,
-                      fps=fps)
+                      condition=condition, friction=float(env.friction or 0.0),
+                      accel=_vec(env.gravity, "ExternalForce.force_value"),
+                      n_frames=int(env.total_frames), fps=float(env.fps))
 
 
 def scene_dx(setup: SceneSetup, *, resolution: int | str, cells_across: float) -> float:

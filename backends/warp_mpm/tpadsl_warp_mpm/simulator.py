@@ -9,11 +9,14 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 
 import numpy as np
 
 from tpadsl.backends import BackendError, FeatureUse, SimulationFailed, Simulator
+
+if TYPE_CHECKING:
+    from tpadsl.scene import Scene
 
 from . import __version__
 
@@ -99,20 +102,23 @@ class SimulatorWarpMpm(Simulator):
         self._cache_dir = Path(cache_dir) if cache_dir else None
 
     # ---- building ----
-    def build(self, scene: Mapping[str, Any], *, device: str):
-        """(setup, solver, blocks info) for a scene, particles uploaded to ``device``."""
+    def build(self, scene: "Scene | Mapping[str, Any]", *, device: str):
+        """(setup, solver, blocks info) for a scene (a :class:`tpadsl.scene.Scene`, or a scene
+        file's dict, validated and typed here), particles uploaded to ``device``."""
+        from tpadsl.scene import as_scene
         from .materials import MaterialKind
         from .particles import SHAPE_SDF, fill_shape
         from .scene import colliders_for, grid_for, read_scene
         from .solver import MpmSolver, ParticleBlock
 
+        scene = as_scene(scene)
         setup = read_scene(scene)
         dx, origin, shape, walls = grid_for(setup, resolution=self.resolution,
                                             floor_margin=self.floor_margin,
                                             cells_across=self.cells_across,
                                             duration=self.duration, max_nodes=self.max_nodes)
         geometry = self._geometry()
-        raw = {str(o.get("id")): o for o in scene["objects"]}
+        raw = {o.id: o for o in scene.objects}
         grids = {}
         if geometry == "assets":       # mesh-shaped colliders: sampled SDF grids
             for o in setup.objects:
@@ -160,9 +166,9 @@ class SimulatorWarpMpm(Simulator):
         return "assets"
 
     # ---- running ----
-    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
-        from tpadsl.scene import scene_dict
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
+    def run(self, scene: "Scene | Mapping[str, Any]", *, out_dir: Path, device: str):
+        from tpadsl.scene import as_scene
+        scene = as_scene(scene)
         from .output import FrameWriter
         from .solver import init_warp
 
@@ -216,7 +222,7 @@ def _asset_particles(obj, scene, h: float, density: float):
         ps = prepare_object(obj, scene=scene, kind="particles", spacing=h, density=density).artefact
         surf = prepare_object(obj, scene=scene, kind="surface").artefact
     except AssetError as exc:
-        raise BackendError(f"warp-mpm: object {obj.get('id')!r}: {exc}") from exc
+        raise BackendError(f"warp-mpm: object {obj.id!r}: {exc}") from exc
     x = np.asarray(ps.positions, np.float64)
     vol = np.asarray(ps.volumes, np.float64)
     if len(x) == 0:           # thinner than the spacing: one particle carrying its volume
@@ -236,7 +242,7 @@ def _asset_sdf(obj, scene, dx: float):
         res = int(min(160, max(16, math.ceil(ext / (0.5 * dx)) + 1)))
         grid = prepare_object(obj, scene=scene, kind="sdf", resolution=res).artefact
     except AssetError as exc:
-        raise BackendError(f"warp-mpm: collider {obj.get('id')!r}: {exc}") from exc
+        raise BackendError(f"warp-mpm: collider {obj.id!r}: {exc}") from exc
     return grid, (np.asarray(surf.vertices, np.float32), np.asarray(surf.faces, np.int32))
 
 
