@@ -31,13 +31,12 @@ def _unit_shape(shape_id: str) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int32)
 
 
-def object_surface(obj: Mapping[str, Any], scene: Mapping[str, Any] | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def object_surface(obj: Mapping[str, Any], scene=None) -> tuple[np.ndarray, np.ndarray]:
     """An object's surface at its initial state: vertices [m] (world) and faces.
 
     Placed by the shared asset library (:func:`tpadsl.assets.prepare_object`, as the
-    simulators place it) when ``scene`` is given and the library is installed; else a unit
-    shape scaled by ``size`` about ``position``.
+    simulators place it) when ``scene`` (a :class:`tpadsl.scene.Scene`) is given and the
+    library is installed; else a unit shape scaled by ``size`` about ``position``.
     """
     if scene is not None:
         try:
@@ -45,28 +44,29 @@ def object_surface(obj: Mapping[str, Any], scene: Mapping[str, Any] | None = Non
         except ImportError:
             prepare_object = None
         if prepare_object is not None:
-            entry = next(o for o in scene["objects"] if o["id"] == obj["id"])
-            surf = prepare_object(entry, scene=dict(scene), kind="surface").artefact
+            surf = prepare_object(scene.object(obj["id"]), scene=scene, kind="surface").artefact
             return np.asarray(surf.vertices, np.float64), np.asarray(surf.faces, np.int32)
     v, f = _unit_shape(obj["shape"])
     return v * np.asarray(obj["size"]) + np.asarray(obj["position"]), f
 
 
-def write_kinematic_result(scene: Mapping[str, Any], out_dir: str | Path, *,
+def write_kinematic_result(scene, out_dir: str | Path, *,
                            n_frames: int | None = None, fps: float | None = None,
                            gravity: float = 9.81, overwrite: bool = False) -> SimResult:
     """Write ``<out_dir>/sim`` for ``scene``: ballistic rigid motion resting on the floor.
 
     ``n_frames`` defaults to the scene's Env Temporal.total_frames (or 48), ``fps`` [1/s] to
-    Temporal.fps; ``gravity`` [m/s^2] pulls along -y.
+    Temporal.fps; ``gravity`` [m/s^2] pulls along -y. ``scene``: a :class:`tpadsl.scene.Scene`
+    (or a scene file's dict, validated and typed here).
     """
+    from tpadsl.scene import as_scene
+
     t0 = time.perf_counter()
+    scene = as_scene(scene)
     looks = scene_looks(scene)
     fps = float(fps or looks["fps"])
     if n_frames is None:
-        from .plan import _feature, _find_node
-        env = _find_node(scene["tree"], scene.get("environment"))
-        n_frames = int(_feature(env, "Temporal", "total_frames", 48))
+        n_frames = looks["total_frames"]
     if n_frames < 1 or not fps > 0:
         raise RenderError(f"kinematic result needs n_frames >= 1 and fps > 0, got "
                           f"{n_frames}, {fps}")

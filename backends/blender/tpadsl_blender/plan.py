@@ -83,32 +83,6 @@ class RenderSettings:
 # ---- scene reading ------------------------------------------------------------------------
 
 
-def _find_node(tree: Mapping[str, Any], node_id: str | None) -> Mapping[str, Any] | None:
-    if node_id is None:
-        return None
-    stack = [tree]
-    while stack:
-        n = stack.pop()
-        if n.get("id") == node_id:
-            return n
-        stack.extend(n.get("children", ()))
-    return None
-
-
-def _feature(node: Mapping[str, Any] | None, attribute: str, feature: str, default: Any) -> Any:
-    if node is None:
-        return default
-    f = node.get("attributes", {}).get(attribute, {}).get(feature)
-    return default if f is None else f["value"]
-
-
-def _label(node: Mapping[str, Any] | None, attribute: str, feature: str) -> str | None:
-    if node is None:
-        return None
-    f = node.get("attributes", {}).get(attribute, {}).get(feature)
-    return None if f is None else f["label"]
-
-
 def _vec3(value: Any, what: str) -> list[float]:
     try:
         v = [float(x) for x in value]
@@ -119,68 +93,64 @@ def _vec3(value: Any, what: str) -> list[float]:
     return v
 
 
-def scene_looks(scene: Mapping[str, Any]) -> dict[str, Any]:
-    """Background, boundary and per-object appearance read from a scene dict, and optional
-    render settings a grammar may give its Render node in an ``Output`` attribute (features
-    ``views``, ``resolution``, ``samples``, ``engine``)."""
-    try:
-        tree, objects, domain = scene["tree"], scene["objects"], scene["domain"]
-    except (KeyError, TypeError):
-        raise RenderError("not a tpadsl scene: needs 'tree', 'objects' and 'domain' "
-                          "(a file written by `tpadsl sample`)") from None
-    render = _find_node(tree, scene.get("render"))
-    env = _find_node(tree, scene.get("environment"))
-    light = float(_feature(render, "Background", "light", 3.0))
-    texture = str(_feature(render, "Background", "texture", "plain"))
+def _value(node, key: str, default: Any) -> Any:
+    return default if node is None else node.value(key, default)
+
+
+def _label(node, key: str) -> str | None:
+    return None if node is None else node.label(key)
+
+
+def scene_looks(scene) -> dict[str, Any]:
+    """Background, boundary and per-object appearance read from a typed scene
+    (:class:`tpadsl.scene.Scene`; a scene file's dict is validated and typed first), and the
+    render settings its grammar may give the Render node in an ``Output`` attribute
+    (features ``views``, ``resolution``, ``samples``, ``engine``)."""
+    from tpadsl.scene import as_scene
+
+    scene = as_scene(scene)
+    render, env = scene.render.node, scene.environment
+    light = float(_value(render, "Background.light", 3.0))
+    texture = str(_value(render, "Background.texture", "plain"))
     if texture not in TEXTURES:
         raise RenderError(f"unknown background texture {texture!r}; presets: "
                           f"{', '.join(TEXTURES)}")
     if not (math.isfinite(light) and light >= 0):
         raise RenderError(f"background light must be a finite number >= 0, got {light}")
-    camera = _vec3(_feature(render, "Camera", "camera", [0.6, 0.35, 6.0]), "Render.Camera.camera")
-    boundary = str(_feature(env, "Boundary", "boundary", "floor"))
+    camera = _vec3(_value(render, "Camera.camera", [0.6, 0.35, 6.0]), "Render.Camera.camera")
+    boundary = str(env.boundary)
     if boundary not in ("floor", "box"):
         raise RenderError(f"unknown boundary {boundary!r}; expected 'floor' or 'box'")
     objs = []
-    for k, o in enumerate(objects):
-        node = _find_node(tree, o["id"])
-        color = _vec3(_feature(node, "Appearance", "color", [0.6, 0.6, 0.6]),
-                      f"{o['id']}: Appearance.color")
-        material = o.get("binds", {}).get("material")
+    for k, o in enumerate(scene.objects):
+        color = _vec3(o.value("Appearance.color", [0.6, 0.6, 0.6]), f"{o.id}: Appearance.color")
+        material = o.material
         if material is not None and material not in LOOKS:
-            raise RenderError(f"{o['id']}: no look for physics material {material!r}; known: "
+            raise RenderError(f"{o.id}: no look for physics material {material!r}; known: "
                               f"{', '.join(LOOKS)}")
         objs.append({
-            "id": o["id"], "segmentation_id": k + 1, "pool": o.get("pool"),
-            "static": bool(o.get("static", False)),
-            "shape": str(_feature(node, "Shape", "shape", "cube")),
-            "size": _vec3(o["binds"]["size"], f"{o['id']}: size"),
-            "position": _vec3(o["binds"]["position"], f"{o['id']}: position"),
-            "velocity": _vec3(o.get("velocity", [0, 0, 0]), f"{o['id']}: velocity"),
+            "id": o.id, "segmentation_id": k + 1, "pool": o.pool, "static": bool(o.static),
+            "shape": str(o.shape or "cube"),
+            "size": _vec3(o.size, f"{o.id}: size"),
+            "position": _vec3(o.position, f"{o.id}: position"),
+            "velocity": _vec3(o.velocity or (0, 0, 0), f"{o.id}: velocity"),
             "color": [min(max(c, 0.0), 1.0) for c in color],
-            "color_label": _label(node, "Appearance", "color"),
-            "roughness": min(max(float(_feature(node, "Appearance", "finish", 0.5)), 0.0), 1.0),
+            "color_label": o.node.label("Appearance.color"),
+            "roughness": min(max(float(o.value("Appearance.finish", 0.5)), 0.0), 1.0),
             "material": material,
             "look": LOOKS.get(material, "plastic"),
         })
-    output = {}
-    for key, kind in (("views", int), ("resolution", int), ("samples", int), ("engine", str)):
-        value = _feature(render, "Output", key, None)
-        if value is not None:
-            try:
-                output[key] = kind(value)
-            except (TypeError, ValueError):
-                raise RenderError(f"Render.Output.{key}: expected {kind.__name__}, got "
-                                  f"{value!r}") from None
     return {
-        "output": output,
-        "light": light, "light_label": _label(render, "Background", "light"),
+        "output": scene.render.output(),
+        "light": light, "light_label": _label(render, "Background.light"),
         "texture": texture, "camera": camera,
-        "viewpoint": _feature(render, "Camera", "viewpoint", None),
+        "viewpoint": _value(render, "Camera.viewpoint", None),
         "boundary": boundary,
-        "domain": {"min": _vec3(domain["min"], "domain.min"),
-                   "max": _vec3(domain["max"], "domain.max")},
-        "fps": float(_feature(env, "Temporal", "fps", 24.0)),
+        "domain": {"min": _vec3(scene.domain.min, "domain.min"),
+                   "max": _vec3(scene.domain.max, "domain.max")},
+        "fps": float(env.fps),
+        "total_frames": int(env.total_frames),
+        "seed": int(scene.provenance.seed),
         "objects": objs,
     }
 

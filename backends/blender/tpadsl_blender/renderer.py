@@ -129,9 +129,10 @@ class RendererBlender(Renderer):
         self.check_device(device)
 
     # -- planning --
-    def plan(self, scene: Mapping[str, Any], sim: SimResult, *, views: int,
+    def plan(self, scene, sim: SimResult, *, views: int,
              passes: Sequence[str], resolution: tuple[int, int], device: str) -> dict[str, Any]:
-        """The worker's job (JSON-ready): settings, looks, cameras and frames."""
+        """The worker's job (JSON-ready): settings, looks, cameras and frames, for a
+        :class:`tpadsl.scene.Scene` (or a scene file's dict, validated and typed here)."""
         looks = scene_looks(scene)
         from_grammar = {k: v for k, v in looks["output"].items()
                         if k in ("engine", "samples") and k not in self.explicit}
@@ -167,18 +168,18 @@ class RendererBlender(Renderer):
             "boundary_segmentation_id": extra + 1, "objects": objects,
             "scene_camera": looks["camera"], "viewpoint": looks["viewpoint"],
             "views": [{"c2w": c.tolist(), "intrinsics": intr} for c in cams],
-            "seed": int(scene.get("seed", 0)),
+            "seed": looks["seed"],
         }
 
     # -- rendering --
-    def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
+    def render(self, scene, sim: SimResult, *, out_dir: Path, views: int,
                device: str, passes: Sequence[str] = PASSES,
                resolution: tuple[int, int] = (256, 256)) -> RenderResult:
         """Render ``views`` views of every planned frame into ``out_dir`` (created whole at
         the end; an existing one is replaced only with ``overwrite=True``). Raises
         :class:`RenderFailed` when Blender crashes, errs or times out."""
-        from tpadsl.scene import scene_dict
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
+        from tpadsl.scene import as_scene
+        scene = as_scene(scene)
         self.check_device(device)
         out_dir = Path(out_dir)
         if out_dir.exists() and not self.overwrite:
@@ -285,9 +286,7 @@ class RendererBlender(Renderer):
     def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
         """A kinematic result (ballistic rigid motion, no contacts; see
         :mod:`tpadsl_blender.kinematic`) written to ``<scene_dir>/sim``."""
-        from tpadsl.scene import scene_dict
         from .kinematic import write_kinematic_result
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         f = self.settings.frames
         n = max(f) + 1 if f and not isinstance(f, slice) else None
         return write_kinematic_result(scene, scene_dir, n_frames=n)
