@@ -53,6 +53,10 @@ def _nodes(tree):
         yield from _nodes(c)
 
 
+def _is_object_node(node: dict, scene: dict) -> bool:
+    return node.get("id") in {o["id"] for o in scene["objects"]}
+
+
 def card_scene(scene: dict, oid: str) -> dict:
     """The scene with only object ``oid``, turned into a static, fully rough, flat rigid box
     of its colour lying on the floor."""
@@ -64,6 +68,16 @@ def card_scene(scene: dict, oid: str) -> dict:
                         material="rigid")
     obj.update(velocity=[0.0, 0.0, 0.0], static=True)
     s["objects"] = [obj]
+    dyn = s["dynamic"]        # the dynamic model may name only the object that remains
+    dyn["roles"] = {r: i for r, i in dyn["roles"].items() if i == oid}
+    dyn["constraints"] = [c for c in dyn["constraints"]
+                          if all(op.get("ref", {"object": None})["object"] in (oid, None)
+                                 for op in c["operands"])]
+    s["reassigned"] = [r for r in s.get("reassigned", []) if r.get("object") == oid]
+    keep = {oid}
+    for n in _nodes(s["tree"]):      # drop the other objects' tree nodes
+        n["children"] = [c for c in n.get("children", ())
+                         if c.get("id") in keep or not _is_object_node(c, scene)]
     node = next(n for n in _nodes(s["tree"]) if n.get("id") == oid)
     node["attributes"].setdefault("Appearance", {})["finish"] = {"label": "Matte", "value": 1.0}
     node["attributes"].setdefault("Shape", {})["shape"] = {"label": "Cube", "value": "cube"}
