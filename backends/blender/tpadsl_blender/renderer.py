@@ -35,15 +35,20 @@ from .plan import (PASSES, RenderError, RenderFailed, RenderSettings, content_sp
 FORMAT_NAME, FORMAT_VERSION = "tpadsl.render", 1
 
 
-def _content_points(sim: SimResult, max_frames: int = 24) -> np.ndarray:
-    """A subsample of every object's points over (up to ``max_frames``) frames [m]."""
-    step = max(1, sim.n_frames // max_frames)
+def _content_points(sim: SimResult, frames: Sequence[int], max_frames: int = 24) -> np.ndarray:
+    """Every object's bounding-box corners and a subsample of its points [m] over (up to
+    ``max_frames`` of) the rendered ``frames``, the last included."""
+    frames = list(frames)
+    step = max(1, len(frames) // max_frames)
     pts = []
-    for i in list(range(0, sim.n_frames, step)) + [sim.n_frames - 1]:
+    for i in frames[::step] + frames[-1:]:
         for s in sim.frame(i).values():
             p = s.vertices if hasattr(s, "vertices") else s.positions
             if len(p):
-                pts.append(p[:: max(1, len(p) // 500)])
+                lo, hi = p.min(0), p.max(0)
+                corners = np.array([[(lo, hi)[(k >> a) & 1][a] for a in range(3)]
+                                    for k in range(8)])
+                pts += [p[:: max(1, len(p) // 500)], corners]
     return np.concatenate(pts) if pts else np.zeros((0, 3))
 
 
@@ -144,9 +149,10 @@ class RendererBlender(Renderer):
         self.check_device(device)
 
     # -- planning --
-    def plan(self, scene: Mapping[str, Any], sim: SimResult, *, views: int,
+    def plan(self, scene, sim: SimResult, *, views: int,
              passes: Sequence[str], resolution: tuple[int, int], device: str) -> dict[str, Any]:
-        """The worker's job (JSON-ready): settings, looks, cameras and frames."""
+        """The worker's job (JSON-ready): settings, looks, cameras and frames, for a
+        :class:`tpadsl.scene.Scene` (or a scene file's dict, validated and typed here)."""
         looks = scene_looks(scene)
         from_grammar = {k: v for k, v in looks["output"].items()
                         if k in ("engine", "samples") and k not in self.explicit}
@@ -166,9 +172,12 @@ class RendererBlender(Renderer):
                               f"got {frames[:10]}")
         w, h = s.resolution
         intr = intrinsics(w, h, s.fov_x)
+        pts = _content_points(sim, frames)
+        lo, hi = np.asarray(looks["domain"]["min"]), np.asarray(looks["domain"]["max"])
+        pts = np.clip(pts, lo, hi) if len(pts) else pts
         cams = ring_cameras(looks["camera"], views, framing=s.framing, fov_x=s.fov_x,
                             aspect=w / h, domain=looks["domain"],
-                            content=content_sphere(_content_points(sim), looks["domain"]))
+                            content=content_sphere(pts, looks["domain"]), points=pts)
         return {
             "resolution": [w, h], "samples": s.samples, "engine": s.engine,
             "denoise": s.denoise, "passes": list(s.passes), "framing": s.framing,
@@ -179,18 +188,18 @@ class RendererBlender(Renderer):
             "boundary_segmentation_id": extra + 1, "objects": objects,
             "scene_camera": looks["camera"], "viewpoint": looks["viewpoint"],
             "views": [{"c2w": c.tolist(), "intrinsics": intr} for c in cams],
-            "seed": int(scene.get("seed", 0)),
+            "seed": looks["seed"],
         }
 
     # -- rendering --
-    def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
+    def render(self, scene, sim: SimResult, *, out_dir: Path, views: int,
                device: str, passes: Sequence[str] = PASSES,
                resolution: tuple[int, int] = (256, 256)) -> RenderResult:
         """Render ``views`` views of every planned frame into ``out_dir`` (created whole at
         the end; an existing one is replaced only with ``overwrite=True``). Raises
         :class:`RenderFailed` when Blender crashes, errs or times out."""
-        from tpadsl.scene import scene_dict
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
+        from tpadsl.scene import as_scene
+        scene = as_scene(scene)
         self.check_device(device)
         out_dir = Path(out_dir)
         if out_dir.exists() and not self.overwrite:
@@ -266,6 +275,7 @@ class RendererBlender(Renderer):
             if (out / vdir / "instances.json").is_file():
                 files.append(vdir / "instances.json")
         meta = {"transforms.json": _transforms(job, sim),
+                "transforms_nerfstudio.json": _transforms(job, sim, extension=True),
                 "segmentation.json": _segmentation(job),
                 "render.json": self._manifest(scene, sim, job, report, files)}
         for name, doc in meta.items():
@@ -304,9 +314,7 @@ class RendererBlender(Renderer):
     def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
         """A kinematic result (ballistic rigid motion, no contacts; see
         :mod:`tpadsl_blender.kinematic`) written to ``<scene_dir>/sim``."""
-        from tpadsl.scene import scene_dict
         from .kinematic import write_kinematic_result
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         f = self.settings.frames
         n = max(f) + 1 if f and not isinstance(f, slice) else None
         return write_kinematic_result(scene, scene_dir, n_frames=n)
@@ -334,7 +342,7 @@ class RendererBlender(Renderer):
             shutil.rmtree(old, ignore_errors=True)
 
 
-GRAIN_RADIUS_MAX = 0.015   # [m] finer particles render as grains, coarser as their surface
+GRAINS = ("sand", "granular")   # looks drawn as grains (one sphere per particle)
 
 
 def particle_radius(positions: np.ndarray) -> float:
@@ -351,8 +359,7 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
 
     A simulator's ``<id>_surface`` mesh of a particle object ``<id>`` (MPM) takes that
     object's look and segmentation id; exactly one of the two is drawn (``"draw"``): the
-    particles as grains for sand and granular material finer than :data:`GRAIN_RADIUS_MAX`,
-    else the surface. Other objects the scene does not have get a neutral look and new ids.
+    particles as grains for sand and granular material (:data:`GRAINS`), else the surface. Other objects the scene does not have get a neutral look and new ids.
     """
     by_id = {o["id"]: o for o in looks}
     missing = sorted(set(by_id) - {o.id for o in sim.objects})
@@ -368,12 +375,10 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
             if so.kind is ObjectKind.PARTICLES:
                 look["particle_radius"] = particle_radius(first[so.id].positions)
                 if f"{so.id}_surface" in ids:
-                    look["draw"] = look["look"] in ("sand", "granular") \
-                        and look["particle_radius"] <= GRAIN_RADIUS_MAX
+                    look["draw"] = look["look"] in GRAINS
         elif base in by_id and sim.object(base).kind is ObjectKind.PARTICLES:
             look = dict(by_id[base], id=so.id, of=base)
-            look["draw"] = not (look["look"] in ("sand", "granular")
-                                and particle_radius(first[base].positions) <= GRAIN_RADIUS_MAX)
+            look["draw"] = look["look"] not in GRAINS
         else:
             extra += 1
             look = {"id": so.id, "segmentation_id": extra, "pool": None, "draw": True,
@@ -383,9 +388,14 @@ def sim_objects(looks: list[dict[str, Any]], sim: SimResult) -> tuple[list[dict[
     return out, extra
 
 
-def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:
+def _transforms(job: dict[str, Any], sim: SimResult, *, extension: bool = False) -> dict[str, Any]:
     """NeRF / nerfstudio-style cameras: shared intrinsics, OpenGL camera-to-world matrices
-    in the scene's world frame (y up, metres), one entry per (view, frame) image."""
+    in the scene's world frame (y up, metres), one entry per (view, frame) image.
+
+    ``file_path`` has no extension in ``transforms.json`` (the original NeRF loader and
+    nerfstudio's ``blender-data`` parser append ``.png``) and ends in ``.png`` with
+    ``extension=True`` (``transforms_nerfstudio.json``: nerfstudio's own format opens the
+    path as given)."""
     intr = job["views"][0]["intrinsics"]
     times = sim.times
     doc = {"camera_model": "OPENCV", **intr, "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0,
@@ -396,7 +406,8 @@ def _transforms(job: dict[str, Any], sim: SimResult) -> dict[str, Any]:
         doc["views"].append({"view": v, "transform_matrix": view["c2w"],
                              "video": f"view_{v:02d}/rgb.mp4"})
         for k, f in enumerate(job["frames"]):
-            entry = {"file_path": f"view_{v:02d}/rgb/{f:06d}.png", "transform_matrix": view["c2w"],
+            path = f"view_{v:02d}/rgb/{f:06d}" + (".png" if extension else "")
+            entry = {"file_path": path, "transform_matrix": view["c2w"],
                      "view": v, "frame": f, "time": float(times[f]),
                      "time_normalized": k / max(len(job["frames"]) - 1, 1)}
             if len(job["passes"]) > 1:

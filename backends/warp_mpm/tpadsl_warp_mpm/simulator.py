@@ -9,11 +9,14 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Mapping
 
 import numpy as np
 
 from tpadsl.backends import BackendError, FeatureUse, SimulationFailed, Simulator
+
+if TYPE_CHECKING:
+    from tpadsl.scene import Scene
 
 from . import __version__
 
@@ -55,13 +58,23 @@ class SimulatorWarpMpm(Simulator):
             "Temporal.total_frames", "Temporal.fps")),
     )
 
-    def __init__(self, *, resolution: int = 64, ppc: int = 2, cfl: float = 0.4,
+    def __init__(self, *, resolution: int | str = "auto", cells_across: float = 10.0,
+                 max_nodes: int = 24_000_000, ppc: int = 2, cfl: float = 0.4,
                  wave_cfl: float = 0.4, duration: float | None = None, surfaces: bool = True,
                  floor_margin: float = 0.5, max_substeps: int = 4000, sort_every: int = 4,
                  use_graph: bool = True, velocities: bool = True, rigid_projection: bool = False,
                  geometry: str = "auto"):
-        if not (isinstance(resolution, int) and 8 <= resolution <= 1024):
-            raise BackendError(f"warp-mpm: resolution must be an int in [8, 1024], got {resolution!r}")
+        if isinstance(resolution, str) and resolution.isdigit():
+            resolution = int(resolution)
+        if resolution != "auto" and not (isinstance(resolution, int) and 8 <= resolution <= 1024):
+            raise BackendError(f"warp-mpm: resolution must be 'auto' or an int in [8, 1024], "
+                               f"got {resolution!r}")
+        if not (isinstance(cells_across, (int, float)) and 2 <= cells_across <= 200):
+            raise BackendError(f"warp-mpm: cells_across must be a number in [2, 200], got "
+                               f"{cells_across!r}")
+        if not (isinstance(max_nodes, int) and max_nodes >= 1000):
+            raise BackendError(f"warp-mpm: max_nodes must be an int >= 1000, got {max_nodes!r}")
+        self.cells_across, self.max_nodes = float(cells_across), max_nodes
         if not (isinstance(ppc, int) and 1 <= ppc <= 4):
             raise BackendError(f"warp-mpm: ppc must be an int in [1, 4], got {ppc!r}")
         if not (0 < cfl <= 1 and 0 < wave_cfl <= 1):
@@ -89,18 +102,23 @@ class SimulatorWarpMpm(Simulator):
         self._cache_dir = Path(cache_dir) if cache_dir else None
 
     # ---- building ----
-    def build(self, scene: Mapping[str, Any], *, device: str):
-        """(setup, solver, blocks info) for a scene, particles uploaded to ``device``."""
+    def build(self, scene: "Scene | Mapping[str, Any]", *, device: str):
+        """(setup, solver, blocks info) for a scene (a :class:`tpadsl.scene.Scene`, or a scene
+        file's dict, validated and typed here), particles uploaded to ``device``."""
+        from tpadsl.scene import as_scene
         from .materials import MaterialKind
         from .particles import SHAPE_SDF, fill_shape
         from .scene import colliders_for, grid_for, read_scene
         from .solver import MpmSolver, ParticleBlock
 
+        scene = as_scene(scene)
         setup = read_scene(scene)
         dx, origin, shape, walls = grid_for(setup, resolution=self.resolution,
-                                            floor_margin=self.floor_margin)
+                                            floor_margin=self.floor_margin,
+                                            cells_across=self.cells_across,
+                                            duration=self.duration, max_nodes=self.max_nodes)
         geometry = self._geometry()
-        raw = {str(o.get("id")): o for o in scene["objects"]}
+        raw = {o.id: o for o in scene.objects}
         grids = {}
         if geometry == "assets":       # mesh-shaped colliders: sampled SDF grids
             for o in setup.objects:
@@ -148,9 +166,9 @@ class SimulatorWarpMpm(Simulator):
         return "assets"
 
     # ---- running ----
-    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
-        from tpadsl.scene import scene_dict
-        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
+    def run(self, scene: "Scene | Mapping[str, Any]", *, out_dir: Path, device: str):
+        from tpadsl.scene import as_scene
+        scene = as_scene(scene)
         from .output import FrameWriter
         from .solver import init_warp
 
@@ -167,6 +185,10 @@ class SimulatorWarpMpm(Simulator):
             "grid_origin": solver.origin.tolist(), "grid_shape": list(solver.shape),
             "geometry": self._geometry(), "ppc": self.ppc, "cfl": self.cfl, "wave_cfl": self.wave_cfl,
             "n_particles": solver.n, "gravity": setup.accel.tolist(),
+            "resolution": self.resolution, "cells_across": self.cells_across,
+            "dx_capped": bool(setup.extra.get("dx_capped")),
+            "particles": {o.id: int(np.count_nonzero(solver.owner_np == k))
+                          for k, o in enumerate(dyn)},
             "boundary": setup.boundary, "condition": setup.condition,
             "friction": setup.friction, "walls": {"lo": list(solver.walls.lo),
                                                   "hi": list(solver.walls.hi)},
@@ -204,7 +226,7 @@ def _asset_particles(obj, scene, h: float, density: float):
             ps = None
         surf = prepare_object(obj, scene=scene, kind="surface").artefact
     except AssetError as exc:
-        raise BackendError(f"warp-mpm: object {obj.get('id')!r}: {exc}") from exc
+        raise BackendError(f"warp-mpm: object {obj.id!r}: {exc}") from exc
     x = np.asarray(ps.positions if ps is not None else np.zeros((0, 3)), np.float64)
     vol = np.asarray(ps.volumes if ps is not None else np.zeros(0), np.float64)
     if len(x) == 0:           # thinner than the spacing: one particle carrying its volume
@@ -224,7 +246,7 @@ def _asset_sdf(obj, scene, dx: float):
         res = int(min(160, max(16, math.ceil(ext / (0.5 * dx)) + 1)))
         grid = prepare_object(obj, scene=scene, kind="sdf", resolution=res).artefact
     except AssetError as exc:
-        raise BackendError(f"warp-mpm: collider {obj.get('id')!r}: {exc}") from exc
+        raise BackendError(f"warp-mpm: collider {obj.id!r}: {exc}") from exc
     return grid, (np.asarray(surf.vertices, np.float32), np.asarray(surf.faces, np.int32))
 
 
