@@ -249,6 +249,24 @@ class Dynamic(Node):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Check(Node):
+    """``NAME: expr CMP expr`` in a ``verify`` block: what the simulation result must show."""
+
+    name: str
+    left: Node
+    op: str  # ">=" | "<=" | ">" | "<"
+    right: Node
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Verify(Node):
+    """``verify { checks }``: in a dynamic model, a relation or variant block, or at the top level
+    (checks of every scene, e.g. bystanders at rest)."""
+
+    checks: tuple[Check, ...]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class LexFeature(Node):
     kind: str  # noun adjective adverb preposition complement
     path: Path

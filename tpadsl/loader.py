@@ -35,6 +35,7 @@ class Definitions:
     feature_exts: list = field(default_factory=list)  # (ast.ExtendFeature, prefix)
     lexicon: list = field(default_factory=list)  # (entry, prefix)
     sim_rules: list = field(default_factory=list)  # (rule, prefix) in priority order
+    verify: list = field(default_factory=list)  # (ast.Verify, prefix): checks of every scene
     start: tuple | None = None  # (ast.Start, prefix)
     domain: tuple | None = None
     grammar: ast.GrammarDecl | None = None
@@ -140,6 +141,8 @@ class Loader:
                 d.feature_exts.append((item, prefix))
             elif isinstance(item, ast.Lexicon):
                 d.lexicon.extend((e, prefix) for e in item.entries)
+            elif isinstance(item, ast.Verify):
+                d.verify.append((item, prefix))
             elif isinstance(item, ast.Simulators):
                 rules = [(r, prefix) for r in item.rules]
                 d.sim_rules = rules + d.sim_rules if item.extend else d.sim_rules + rules

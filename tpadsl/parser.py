@@ -374,6 +374,13 @@ class _ToAst(Transformer):
         items = tuple(x for x in c if not isinstance(x, ast.Cond))
         return ast.Block(span=self._span(meta), kind="when", name=None, weight=None, conds=conds, items=items)
 
+    # -- event checks ----------------------------------------------------------------------------
+    def verify_block(self, meta, c):
+        return ast.Verify(span=self._span(meta), checks=tuple(c))
+
+    def check_decl(self, meta, c):
+        return ast.Check(span=self._span(meta), name=str(c[0]), left=c[1], op=str(c[2]), right=c[3])
+
     # -- lexicon ---------------------------------------------------------------------------------
     def lexicon_decl(self, meta, c):
         return ast.Lexicon(span=self._span(meta), entries=tuple(c))

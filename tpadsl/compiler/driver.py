@@ -10,6 +10,7 @@ from ..version import __version__
 from . import lexicon, names, nodes, productions, simulators
 from .context import Context
 from .dynamics import compile_dynamics
+from .verify import compile_verify
 from .program import IR_VERSION, Program, ir_hash
 
 
@@ -69,8 +70,9 @@ def run_passes(ctx: Context) -> dict:
     dynamics = compile_dynamics(ctx, pools)
     lex = lexicon.lexicon(ctx, dynamics)
     sims = simulators.simulators(ctx)
+    checks = compile_verify(ctx)
     g = ctx.d.grammar
-    return {
+    ir = {
         "format": "tpadsl.ir",
         "ir_version": IR_VERSION,
         "tool_version": __version__,
@@ -86,3 +88,6 @@ def run_passes(ctx: Context) -> dict:
         "lexicon": lex,
         "simulators": sims,
     }
+    if checks is not None:
+        ir["verify"] = checks
+    return ir
