@@ -80,6 +80,8 @@ def _parser() -> argparse.ArgumentParser:
 
     from .assets.cli import add_parser as add_assets_parser   # cheap: no trimesh/warp at import
     add_assets_parser(sub)
+    from .pipeline.cli import add_commands as add_pipeline_commands   # cheap: run, export, gallery
+    add_pipeline_commands(sub)
     return p
 
 
@@ -238,7 +240,13 @@ def _cmd_assets(args) -> int:
     return cmd_assets(args)
 
 
-_COMMANDS = {"compile": _cmd_compile, "check": _cmd_check, "sample": _cmd_sample, "backends": _cmd_backends,
+def _cmd_pipeline(args) -> int:
+    from .pipeline import cli as pcli
+    return {"run": pcli.cmd_run, "export": pcli.cmd_export, "gallery": pcli.cmd_gallery}[args.command](args)
+
+
+_COMMANDS = {"run": _cmd_pipeline, "export": _cmd_pipeline, "gallery": _cmd_pipeline,
+             "compile": _cmd_compile, "check": _cmd_check, "sample": _cmd_sample, "backends": _cmd_backends,
              "describe": _cmd_describe, "vocab": _cmd_vocab, "simulate": _cmd_simulate, "render": _cmd_render,
              "assets": _cmd_assets}
 

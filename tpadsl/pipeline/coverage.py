@@ -1,0 +1,5 @@
+"""Coverage placeholder replaced below."""
+
+
+def write_coverage(path, ir):
+    return None
