@@ -34,7 +34,7 @@ DEFAULTS: dict[str, Any] = {
     "address": None,            # a Ray cluster's address (None: start a local Ray)
     "sample": {"max_attempts": None},
     "simulate": {"backend": None, "options": {}},
-    "verify": {"enabled": True, "attempts": 4},
+    "verify": {"enabled": True, "enforce": True, "attempts": 4},   # enforce false: record, never reject
     "captions": {"n": 4, "synonyms": True, "filter": False, "threshold": 0.85},
     "render": {"enabled": True, "backend": None, "engine": None, "samples": 4, "frame_step": 1,
                "timeout_s": 1800.0},

@@ -36,7 +36,19 @@ def guarded_build(builder: SceneBuilder, index: int) -> dict:
         return {"index": index, "status": "error", "reason": f"internal error: {type(e).__name__}: {e}"}
 
 
+def _die_with_parent() -> None:
+    """Linux: this worker gets SIGKILL when the run that forked it dies (a ``kill -9`` of the run
+    stops its workers too, instead of leaving them building scenes)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))     # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def _init(ir, source, cfg, path, events):
+    _die_with_parent()
     # Workers log to the dataset's run.log only (the parent shows progress on the terminal).
     root = logging.getLogger("tpadsl")
     for h in list(root.handlers):

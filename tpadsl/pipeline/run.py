@@ -104,7 +104,7 @@ def check_rates(ds: Dataset) -> dict:
             if a.get("stage") == "verify":
                 add(a.get("model"), False)
         if r.get("status") != "rejected" and r.get("checks"):
-            add(r["model"], True)
+            add(r["model"], all(c["passed"] for c in r["checks"]))
     for d in c.values():
         d["rate"] = d["passed"] / d["verified"] if d["verified"] else 0.0
     return c

@@ -161,7 +161,7 @@ class SceneBuilder:
         return scene
 
     def _attempt(self, index: int, k: int, scene: dict, work: Path) -> dict:
-        from ..backends import SimulationFailed
+        from ..backends import BackendError
         (work / "scene.json").write_text(dumps(scene), encoding="utf-8")
         family = scene["simulator"]
         duration = (self.cfg["frames"] - 1) / scene_fps(scene)
@@ -176,7 +176,7 @@ class SceneBuilder:
         try:
             result = self._timed("simulate", index, sim.run, scene, out_dir=work,
                                  device=self.cfg["device"])
-        except SimulationFailed as e:
+        except BackendError as e:      # diverged, or this scene cannot be set up (too thin for the grid)
             raise _AttemptFailed("simulate", e.message, model=scene["dynamic"]["model"]) from None
         try:
             checks = self._timed("verify", index, self._verify, scene, result)
@@ -198,7 +198,7 @@ class SceneBuilder:
             return []
         records = evaluate_checks(self.ir, scene, trajectories(result, scene))
         bad = failed(records)
-        if bad:
+        if bad and self.cfg["verify"]["enforce"]:
             raise _AttemptFailed("verify", "; ".join(describe_failure(r) for r in bad), checks=records)
         return records
 
