@@ -47,7 +47,7 @@ def _round(v):
         return [_round(x) for x in np.asarray(v).tolist()]
     v = float(v)
     if not math.isfinite(v):
-        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+        return None             # never happened (first_time of an event that did not occur) or undefined
     return float(f"{v:.6g}")
 
 
@@ -139,4 +139,6 @@ def describe_failure(r: dict) -> str:
     who = f" [{r['object']}]" if "object" in r else ""
     if "error" in r:
         return f"{r['name']}{who}: {r['error']}"
+    if r["left"] is None or r["right"] is None:
+        return f"{r['name']}{who} ({r['text']}): {r['left']} {r['op']} {r['right']} is false (null: never observed)"
     return f"{r['name']}{who} ({r['text']}): {r['left']} {r['op']} {r['right']} is false"

@@ -32,6 +32,7 @@ DEFAULTS: dict[str, Any] = {
     "workers": 1,
     "executor": "local",        # local | ray
     "address": None,            # a Ray cluster's address (None: start a local Ray)
+    "gallery": True,            # write gallery/index.html at the end of the run
     "sample": {"max_attempts": None},
     "simulate": {"backend": None, "options": {}},
     "verify": {"enabled": True, "enforce": True, "attempts": 4},   # enforce false: record, never reject
@@ -41,7 +42,7 @@ DEFAULTS: dict[str, Any] = {
 }
 
 # Keys that only say how many scenes are made and where: not part of a dataset's identity.
-_NOT_IDENTITY = ("count", "workers", "executor", "address", "grammar")
+_NOT_IDENTITY = ("count", "workers", "executor", "address", "grammar", "gallery")
 
 
 def _merge(base: dict, over: dict, where: str) -> None:

@@ -65,6 +65,9 @@ def run_dataset(cfg: dict, output, *, include=(), stream=None, live=None) -> dic
         ds.write_json(ds.path / "summary.json", summary)
         from .coverage import write_coverage
         write_coverage(ds.path, prog.ir)
+        if cfg["gallery"]:
+            from .gallery import write_gallery
+            log.info("gallery: %s", write_gallery(ds.path))
     print_summary(summary, stream)
     return summary
 

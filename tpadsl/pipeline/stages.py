@@ -224,6 +224,19 @@ class SceneBuilder:
         return sorted(str(p.relative_to(work)) for p in (work / "render").glob("view_*/rgb.mp4"))
 
 
+def tree_labels(scene: dict) -> dict:
+    """``{node id: {"Attr.feature": label}}`` of every node of the scene tree that has features."""
+    out, stack = {}, [scene.get("tree") or {}]
+    while stack:
+        n = stack.pop()
+        feats = {f"{a}.{f}": v.get("label") for a, fs in (n.get("attributes") or {}).items() for f, v in fs.items()
+                 if isinstance(v, dict)}
+        if feats:
+            out[n["id"]] = dict(sorted(feats.items()))
+        stack.extend(n.get("children", ()))
+    return dict(sorted(out.items()))
+
+
 def _record(cfg, scene, attempt, sim, checks, captions, videos, index) -> dict:
     """The scene's manifest line (no timings: equal runs give equal records)."""
     name = scene_name(index)
@@ -235,6 +248,6 @@ def _record(cfg, scene, attempt, sim, checks, captions, videos, index) -> dict:
                   "render": f"{base}/render" if videos else None, "videos": [f"{base}/{v}" for v in videos]},
         "model": dyn["model"], "relation": dyn.get("relation", "none"), "variants": list(dyn.get("variants", [])),
         "roles": dict(dyn["roles"]), "simulator": scene["simulator"], "backend": sim.name,
-        "labels": {o["id"]: dict(o.get("bind_labels", {})) for o in scene["objects"]},
+        "labels": tree_labels(scene),
         "captions": captions, "checks": checks,
     }
