@@ -61,11 +61,10 @@ def observed(records: list[dict]) -> dict:
 
 
 def coverage(dataset, ir: dict) -> dict:
-    from .run import MANIFEST, check_rates
+    from .records import check_rates, read_manifest
     from .store import Dataset
     path = Path(dataset)
-    lines = (path / MANIFEST).read_text(encoding="utf-8").splitlines() if (path / MANIFEST).exists() else []
-    records = [json.loads(x) for x in lines if x.strip()]
+    records = read_manifest(path)
     return {"format": "tpadsl.coverage", "observed": observed(records), "intended": intended(ir),
             "attempt_pass_rates": check_rates(Dataset(path))}
 

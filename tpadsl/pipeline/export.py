@@ -15,18 +15,11 @@ import tarfile
 from pathlib import Path
 
 from ..errors import TpaError
-from .run import MANIFEST
+from .records import read_manifest
 
 
 class ExportError(TpaError):
     """A dataset cannot be exported."""
-
-
-def _records(dataset: Path) -> list[dict]:
-    m = dataset / MANIFEST
-    if not m.is_file():
-        raise ExportError(f"{dataset}: no {MANIFEST}; is this a `tpadsl run` dataset?")
-    return [json.loads(x) for x in m.read_text(encoding="utf-8").splitlines() if x.strip()]
 
 
 def _members(dataset: Path, rec: dict) -> list[tuple[str, bytes]]:
@@ -52,7 +45,7 @@ def export_webdataset(dataset, output=None, *, shard_size: int = 100) -> list[Pa
     dataset = Path(dataset)
     if shard_size < 1:
         raise ExportError(f"--shard-size must be at least 1, got {shard_size}")
-    recs = _records(dataset)
+    recs = read_manifest(dataset)
     out = Path(output) if output else dataset / "webdataset"
     out.mkdir(parents=True, exist_ok=True)
     shards = []

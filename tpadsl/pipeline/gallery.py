@@ -11,7 +11,7 @@ import json
 import os
 from pathlib import Path
 
-from .export import _records
+from .records import read_manifest
 
 _CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em;color:#222}
@@ -93,7 +93,7 @@ def write_gallery(dataset, output=None) -> Path:
     dataset = Path(dataset).resolve()
     page = Path(output).resolve() if output else dataset / "gallery" / "index.html"
     page.parent.mkdir(parents=True, exist_ok=True)
-    recs = _records(dataset)
+    recs = read_manifest(dataset)
     cov = "".join(f'<img class="cov" alt="{n}" src="{_e(os.path.relpath(dataset / "coverage" / n, page.parent))}">'
                   for n in ("models.png", "checks.png", "labels.png") if (dataset / "coverage" / n).is_file())
     body = "".join(scene_html(dataset, page.parent, r) for r in recs)

@@ -13,11 +13,11 @@ from pathlib import Path
 from .. import workflow
 from .config import identity
 from .progress import Progress, print_summary
+from .records import MANIFEST, check_rates
 from .store import Dataset
 
 log = logging.getLogger(__name__)
 
-MANIFEST = "manifest.jsonl"
 
 
 @contextlib.contextmanager
@@ -91,26 +91,6 @@ def write_manifest(ds: Dataset) -> int:
     lines = [json.dumps(r, ensure_ascii=False, sort_keys=True) for r in ds.records("scenes")]
     ds.write_text(ds.path / MANIFEST, "".join(line + "\n" for line in lines))
     return len(lines)
-
-
-def check_rates(ds: Dataset) -> dict:
-    """Per dynamic model: attempts that reached verification, and how many passed."""
-    c: dict = {}
-
-    def add(model, ok):
-        d = c.setdefault(model, {"passed": 0, "verified": 0})
-        d["verified"] += 1
-        d["passed"] += int(ok)
-
-    for r in ds.records("scenes") + ds.records("rejected"):
-        for a in r.get("rejected_attempts", r.get("attempts", [])):
-            if a.get("stage") == "verify":
-                add(a.get("model"), False)
-        if r.get("status") != "rejected" and r.get("checks"):
-            add(r["model"], all(c["passed"] for c in r["checks"]))
-    for d in c.values():
-        d["rate"] = d["passed"] / d["verified"] if d["verified"] else 0.0
-    return c
 
 
 def _summary(ds: Dataset, cfg: dict, progress: Progress, outcomes: Counter, seconds: float, todo: int) -> dict:
