@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The dataset pipeline (tpadsl run / export / gallery): YAML configs, progress display, coverage
 # plots, Hugging Face datasets and WebDataset (the tests read the manifest and shards back with
-# them), and Debian's chromium for the gallery's headless-browser test. Idempotent.
+# them), Ray (--executor ray; its test starts a local Ray), and Debian's chromium for the
+# gallery's headless-browser test. Idempotent.
 # Env: VENV (the venv directory), ROOT (the repository). Run by scripts/setup.sh.
 set -euo pipefail
 VENV=${VENV:?VENV not set}
 PY="$VENV/bin/python"
-PINS="pyyaml==6.0.4 rich==15.0.0 matplotlib==3.11.2 datasets==5.2.0 webdataset==1.0.2"
+PINS="pyyaml==6.0.4 rich==15.0.0 matplotlib==3.11.2 datasets==5.2.0 webdataset==1.0.2 ray==2.60.0"
 missing=$("$PY" - "$PINS" <<'PYEOF'
 import sys
 from importlib.metadata import PackageNotFoundError, version
