@@ -1,21 +1,19 @@
 #!/usr/bin/env bash
 # The main job, end to end on the embedded default (the TPA-Net grammar, generated shapes, CPU):
-# sample scenes with captions, simulate one with Warp MPM, render it with Blender, print captions.
-#   scripts/demo.sh [N]      (N scenes, default 100; everything goes to out/demo/)
+# a small dataset made by `tpadsl run` (sample -> assets -> simulate -> verify -> caption ->
+# render -> write), its WebDataset shards and its gallery. Rerunning resumes.
+#   scripts/demo.sh [N]      (N scenes, default 4; everything goes to out/demo/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TPADSL_EXTRAS= scripts/setup.sh
-N=${1:-100}
+N=${1:-4}
 T=.venv/bin/tpadsl
 OUT=out/demo
 $T check grammar/tpa_net.tpa
-$T compile grammar/tpa_net.tpa -o "$OUT/tpa_net.ir.json"
-$T sample "$OUT/tpa_net.ir.json" -n "$N" --seed 0 --workers 2 --captions 8 -o "$OUT/scenes"
-$T sample --replay "$OUT/scenes/scene_000000.json" --check
 $T backends
-# one scene the MPM family simulates: 1 s at a coarse grid, then 2 views x 6 frames at 128x128
-scene=$(grep -l '"simulator":"mpm"' "$OUT"/scenes/scene_*.json | head -n 1)
-$T simulate "$scene" --duration 1.0 --set resolution=40 --overwrite
-$T render "$scene" --views 2 --resolution 128 --samples 6 --frames 0:24:4 --overwrite
-$T describe "$scene" -n 4
-echo "demo: $N scenes in $OUT/scenes (manifest.json summarises them); $scene simulated and rendered to ${scene%.json}/"
+# 36 frames (1.5 s) per scene on a coarse MPM grid; 2 views at 96x96, 2 samples per pixel
+$T run -n "$N" -o "$OUT" --views 2 --frames 36 --resolution 96 --workers 2 \
+  --set simulate.resolution=32 --set render.samples=2
+$T export "$OUT" --webdataset >/dev/null
+echo "demo: $OUT/manifest.jsonl ($(wc -l < "$OUT/manifest.jsonl") scenes), gallery $OUT/gallery/index.html," \
+     "coverage $OUT/coverage/, shards $OUT/webdataset/"
