@@ -13,7 +13,7 @@ $T check grammar/tpa_net.tpa
 $T backends
 # 36 frames (1.5 s) per scene on a coarse MPM grid; 2 views at 96x96, 2 samples per pixel
 $T run -n "$N" -o "$OUT" --views 2 --frames 36 --resolution 96 --workers 2 \
-  --set simulate.resolution=32 --set render.samples=2
+  --set simulate.resolution=32 --set render.samples=2 --set verify.attempts=8
 $T export "$OUT" --webdataset >/dev/null
 echo "demo: $OUT/manifest.jsonl ($(wc -l < "$OUT/manifest.jsonl") scenes), gallery $OUT/gallery/index.html," \
      "coverage $OUT/coverage/, shards $OUT/webdataset/"
