@@ -15,7 +15,7 @@ import operator
 import numpy as np
 
 from .errors import TpaError
-from .trajectory import BYSTANDER, CONTACT_TOL, FUNCTIONS, Trajectories
+from .trajectory import BYSTANDER, FUNCTIONS, Trajectories
 
 _CMP = {">=": operator.ge, "<=": operator.le, ">": operator.gt, "<": operator.lt}
 
@@ -80,7 +80,7 @@ class _Eval:
         if k == "val":
             return self.value(e["role"], e["f"])
         if k == "name":
-            return np.float64(self.tr.duration if e["id"] == "T" else CONTACT_TOL)
+            return np.float64(self.tr.duration if e["id"] == "T" else self.tr.contact_tol)
         if k == "comp":
             return np.asarray(self(e["a"]))[..., e["i"]]
         if k == "neg":

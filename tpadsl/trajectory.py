@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 MAX_POINTS = 256          # points kept per object and frame for distances
-CONTACT_TOL = 0.06        # [m] gap counted as contact (about one MPM cell at the default grid)
+CONTACT_TOL = 0.06        # [m] gap counted as contact, at least (a coarser simulation: its cell size)
 
 
 @dataclass(slots=True)
@@ -37,6 +37,7 @@ class Trajectories:
     times: np.ndarray
     tracks: dict
     floor: float
+    contact_tol: float = CONTACT_TOL
 
     @property
     def duration(self) -> float:
@@ -75,7 +76,11 @@ def trajectories(sim, scene: dict) -> Trajectories:
             pts.append(_subsample(p))
     tracks = {i: Track(np.array(c), np.array(lo), np.array(hi), pts) for i, (c, lo, hi, pts) in acc.items()}
     floor = float(scene.get("domain", {}).get("min", [0, 0, 0])[1])
-    return Trajectories(times=np.asarray(sim.times, dtype=np.float64), tracks=tracks, floor=floor)
+    try:        # a grid simulator keeps objects about a cell apart: contact is a gap within a cell
+        tol = max(CONTACT_TOL, float(sim.parameters.get("dx") or 0.0))
+    except (TypeError, ValueError):
+        tol = CONTACT_TOL
+    return Trajectories(times=np.asarray(sim.times, dtype=np.float64), tracks=tracks, floor=floor, contact_tol=tol)
 
 
 # ---- the functions -------------------------------------------------------------------------
@@ -146,7 +151,7 @@ FUNCTIONS = {
     "rise": (("obj",), "series", lambda tr, a: a.lo[:, 1] - a.lo[0, 1]),
     "height": (("obj",), "series", _height),
     "gap": (("obj", "obj"), "series", _gap),
-    "contact": (("obj", "obj"), "series", lambda tr, a, b: (_gap(tr, a, b) <= CONTACT_TOL).astype(float)),
+    "contact": (("obj", "obj"), "series", lambda tr, a, b: (_gap(tr, a, b) <= tr.contact_tol).astype(float)),
     "max": (("series|vseries",), "reduce", _reduce(np.max)),
     "min": (("series|vseries",), "reduce", _reduce(np.min)),
     "mean": (("series|vseries",), "reduce", _reduce(np.mean)),
