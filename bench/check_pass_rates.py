@@ -20,8 +20,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("dataset")
     ap.add_argument("--top", type=int, default=15, help="failing checks to list")
+    ap.add_argument("--recheck", metavar="GRAMMAR", help="evaluate this grammar's checks (with the current code) "
+                    "on the stored simulation results instead of reading the recorded ones")
     args = ap.parse_args(argv)
     recs = [json.loads(p.read_text()) for p in sorted(Path(args.dataset, "scenes").glob("scene_*/record.json"))]
+    if args.recheck:
+        _recheck(args.dataset, recs, args.recheck)
     rates: dict = defaultdict(lambda: [0, 0])
     fails: Counter = Counter()
     for r in recs:
@@ -43,6 +47,17 @@ def main(argv=None) -> int:
     for (m, rel, name), n in fails.most_common(args.top):
         print(f"    {m}/{rel} {name}: {n}")
     return 0
+
+
+def _recheck(dataset, recs, grammar) -> None:
+    from tpadsl.checks import evaluate_checks
+    from tpadsl.simresult import SimResult
+    from tpadsl.trajectory import trajectories
+    from tpadsl.workflow import load_program
+    ir = load_program(grammar).ir
+    for r in recs:
+        scene = json.loads(Path(dataset, r["paths"]["scene"]).read_text())
+        r["checks"] = evaluate_checks(ir, scene, trajectories(SimResult.open(Path(dataset, r["paths"]["sim"])), scene))
 
 
 if __name__ == "__main__":
