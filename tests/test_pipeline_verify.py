@@ -42,7 +42,7 @@ def test_the_default_grammar_declares_checks_for_every_model_and_relation():
     assert set(ver["models"]) == {"JUMP", "DROP", "FLY", "THROW", "SLIDE", "PUSH", "STRIKE"}
     for name, m in ver["models"].items():
         assert m["checks"], name
-        assert "to" in m["relations"], name
+        assert set(m["relations"]) == {"from", "to"}, name         # both relations
     assert [c["name"] for c in ver["all"]] == ["at_rest"] and ver["all"][0]["each"] == "bystander"
 
 
