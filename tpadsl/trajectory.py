@@ -1,8 +1,9 @@
 """Trajectories of a simulation result and the trajectory functions of ``verify`` checks.
 
 :func:`trajectories` reduces a :class:`~tpadsl.simresult.SimResult` to, per scene object and
-frame, its centroid, bounding box and a bounded sample of its points (particles or mesh
-vertices). :data:`FUNCTIONS` are the functions a check may call (see docs/verify.md); each has a
+frame, its centroid, bounding box (of a particle object: the 5th..95th percentile of its
+particles, so that a few grains left behind do not define its lowest point) and a bounded sample
+of its points (particles or mesh vertices, at most 256 a frame) for distances. :data:`FUNCTIONS` are the functions a check may call (see docs/verify.md); each has a
 signature of argument types and a result type, which :mod:`tpadsl.compiler.verify` checks at
 compile time and :mod:`tpadsl.checks` evaluates.
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 MAX_POINTS = 256          # points kept per object and frame for distances
+PARTICLE_TAIL = 5         # [%] a particle body's box spans the 5th..95th percentile of its particles
 CONTACT_TOL = 0.06        # [m] gap counted as contact, at least (a coarser simulation: its cell size)
 
 
@@ -71,8 +73,14 @@ def trajectories(sim, scene: dict) -> Trajectories:
                 p = np.full((1, 3), np.nan)
             c, lo, hi, pts = acc[i]
             c.append(p.mean(axis=0))
-            lo.append(p.min(axis=0))
-            hi.append(p.max(axis=0))
+            if hasattr(frame[key], "positions") and len(p) >= 20:
+                # a body of particles: its extent without the few grains left behind (a mud or sand
+                # object that jumps leaves some particles on the floor; its body still rose)
+                lo.append(np.percentile(p, PARTICLE_TAIL, axis=0))
+                hi.append(np.percentile(p, 100 - PARTICLE_TAIL, axis=0))
+            else:
+                lo.append(p.min(axis=0))
+                hi.append(p.max(axis=0))
             pts.append(_subsample(p))
     tracks = {i: Track(np.array(c), np.array(lo), np.array(hi), pts) for i, (c, lo, hi, pts) in acc.items()}
     floor = float(scene.get("domain", {}).get("min", [0, 0, 0])[1])
