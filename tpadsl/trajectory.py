@@ -3,8 +3,9 @@
 :func:`trajectories` reduces a :class:`~tpadsl.simresult.SimResult` to, per scene object and
 frame, its centroid, bounding box (of a particle object: the 5th..95th percentile of its
 particles, so that a few grains left behind do not define its lowest point) and a bounded sample
-of its points (particles or mesh vertices, at most 256 a frame) for distances. :data:`FUNCTIONS` are the functions a check may call (see docs/verify.md); each has a
-signature of argument types and a result type, which :mod:`tpadsl.compiler.verify` checks at
+of its points (particles or mesh vertices, at most 256 a frame) for distances.
+:data:`FUNCTIONS` are the functions a check may call (docs/pipeline.md, "Event checks"); each has
+a signature of argument types and a result type, which :mod:`tpadsl.compiler.verify` checks at
 compile time and :mod:`tpadsl.checks` evaluates.
 
 Types: ``obj`` (an object named by a role), ``num``, ``vec``, ``series`` (a number per frame),
