@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what tpadsl needs into ./.venv (idempotent). Used by scripts/demo.sh and scripts/test.sh.
-#   TPADSL_EXTRAS: pip extras of the core package (default "all": captions, assets, mpm, render, test).
+#   TPADSL_EXTRAS: pip extras of the core package (default "all": captions, assets, mpm, render, pipeline, test).
 # pip installs the core package with those extras (the pins live in pyproject.toml) and every backend
 # under backends/*/ (each its own distribution); then every hook scripts/setup.d/*.sh runs in name
 # order, for what pip cannot do (Debian's WordNet, the NLTK data layout, a package outside another's

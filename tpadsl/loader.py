@@ -37,6 +37,7 @@ class Definitions:
     feature_exts: list = field(default_factory=list)  # (ast.ExtendFeature, prefix)
     lexicon: list = field(default_factory=list)  # (entry, prefix)
     sim_rules: list = field(default_factory=list)  # (rule, prefix) in priority order
+    verify: list = field(default_factory=list)  # (ast.Verify, prefix): checks of every scene
     tables: dict = field(default_factory=dict)  # name -> Def(ast.Table); extends: `extend table`
     bystanders: tuple | None = None  # (ast.Bystanders, prefix): the one in force
     start: tuple | None = None  # (ast.Start, prefix)
@@ -171,6 +172,8 @@ class Loader:
                 d.feature_exts.append((item, prefix))
             elif isinstance(item, ast.Lexicon):
                 d.lexicon.extend((e, prefix) for e in item.entries)
+            elif isinstance(item, ast.Verify):
+                d.verify.append((item, prefix))
             elif isinstance(item, ast.Table):
                 self._node_or_dynamic(d.tables, item, prefix, "table")
             elif isinstance(item, ast.Bystanders):

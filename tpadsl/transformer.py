@@ -230,7 +230,12 @@ class ToAst(TruthRules):
         return ast.Role(span=self._span(meta), name=str(c[0]), pool=str(c[1]), pool_span=self._tspan(c[1]),
                         filters=filters)
 
+    # -- event checks ----------------------------------------------------------------------------
+    def verify_block(self, meta, c):
+        return ast.Verify(span=self._span(meta), checks=tuple(c))
 
+    def check_decl(self, meta, c):
+        return ast.Check(span=self._span(meta), name=str(c[0]), left=c[1], op=str(c[2]), right=c[3])
 
     # -- lexicon ---------------------------------------------------------------------------------
     def lexicon_decl(self, meta, c):

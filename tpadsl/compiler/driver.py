@@ -12,6 +12,7 @@ from .context import Context
 from ..tables import check_lookups, compile_tables
 from .dynamics import compile_dynamics
 from .bystanders import compile_bystanders
+from .verify import compile_verify
 from .program import IR_VERSION, Program, ir_hash
 from .sources import canonical_names, rename_files
 
@@ -76,8 +77,9 @@ def run_passes(ctx: Context) -> dict:
     bystanders = compile_bystanders(ctx, pools)
     lex = lexicon.lexicon(ctx, dynamics)
     sims = simulators.simulators(ctx)
+    checks = compile_verify(ctx)
     g = ctx.d.grammar
-    return {
+    ir = {
         "format": "tpadsl.ir",
         "ir_version": IR_VERSION,
         "tool_version": __version__,
@@ -95,3 +97,6 @@ def run_passes(ctx: Context) -> dict:
         "lexicon": lex,
         "simulators": sims,
     }
+    if checks is not None:
+        ir["verify"] = checks
+    return ir
