@@ -1,0 +1,168 @@
+"""Contact sets of one Newton iteration: candidates, barrier sums, walls and lagged friction.
+
+A :class:`ContactSet` holds the point-triangle and edge-edge candidate pairs whose swept boxes
+(inflated by dhat) overlap during a step; every point the line search visits lies on that
+segment, so the barrier evaluated over the set is exact there. Everything works on contact
+surface positions x_s (ns, 3); the solver maps to DOFs with J.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import barrier as B
+from .broadphase import box_pairs, trajectory_boxes
+from .ccd import accd, plane_toi
+from .distance import closest_weights, classify_ee, classify_pt
+from .system import STATIC, System
+
+
+@dataclass(slots=True)
+class Walls:
+    """Half-spaces n . x >= offset bounding the scene (floor, box walls)."""
+
+    normals: np.ndarray    # (k, 3) unit, pointing into the domain
+    offsets: np.ndarray    # (k,) [m]
+    friction: float = 0.0
+    condition: str = "separate"
+
+    def distances(self, x):
+        return x @ self.normals.T - self.offsets
+
+
+@dataclass(slots=True)
+class ContactSet:
+    verts: np.ndarray      # (N, 4) surface vertex indices in local pair order
+    is_ee: np.ndarray      # (N,)
+    eps_x: np.ndarray      # (N,) mollifier thresholds [m^4]
+
+    def __len__(self):
+        return len(self.verts)
+
+
+def _pair_filter(sys_: System, va, vb):
+    """Keep pairs of different bodies unless that body is elastic (self contact); never two
+    static primitives."""
+    ba, bb = sys_.surf_body[va], sys_.surf_body[vb]
+    kind = sys_.body_kind
+    same = ba == bb
+    return ~(same & (kind[ba] != 0)) & ~((kind[ba] == STATIC) & (kind[bb] == STATIC))
+
+
+def candidates(sys_: System, x0, x1, dhat: float) -> ContactSet:
+    """Point-triangle and edge-edge pairs whose trajectories from x0 to x1 come within dhat."""
+    faces, edges = sys_.faces, sys_.edges
+    verts = np.arange(len(x0))[:, None]
+    lo_v, hi_v = trajectory_boxes(x0, x1, verts, dhat)
+    lo_f, hi_f = trajectory_boxes(x0, x1, faces, 0.0)
+    pt = box_pairs(lo_v, hi_v, lo_f, hi_f)
+    v, f = pt[:, 0], faces[pt[:, 1]]
+    keep = (f != v[:, None]).all(1) & _pair_filter(sys_, v, f[:, 0])
+    ptv = np.concatenate([v[keep, None], f[keep]], 1)
+    lo_e, hi_e = trajectory_boxes(x0, x1, edges, 0.5 * dhat)
+    ee = box_pairs(lo_e, hi_e, lo_e, hi_e, same=True)
+    ea, eb = edges[ee[:, 0]], edges[ee[:, 1]]
+    keep = ((ea[:, :, None] != eb[:, None, :]).all((1, 2)) & _pair_filter(sys_, ea[:, 0], eb[:, 0]))
+    eev = np.concatenate([ea[keep], eb[keep]], 1)
+    r = sys_.rest_x
+    la = ((r[eev[:, 1]] - r[eev[:, 0]]) ** 2).sum(1)
+    lb = ((r[eev[:, 3]] - r[eev[:, 2]]) ** 2).sum(1)
+    allv = np.concatenate([ptv, eev]).astype(np.int64)
+    is_ee = np.concatenate([np.zeros(len(ptv), bool), np.ones(len(eev), bool)])
+    eps = np.concatenate([np.zeros(len(ptv)), 1e-3 * la * lb])
+    return ContactSet(verts=allv, is_ee=is_ee, eps_x=eps)
+
+
+def barrier_sum(cs: ContactSet, x, g: float) -> float:
+    if len(cs) == 0:
+        return 0.0
+    e, _ = B.pair_energy(x[cs.verts], cs.is_ee, cs.eps_x, g, derivatives=False)
+    return float(e.sum())
+
+
+def barrier_derivatives(cs: ContactSet, x, g: float):
+    """(energy, grad (ns, 3), Hessian triplets in surface DOFs, min squared distance)."""
+    ns = len(x)
+    grad = np.zeros((ns, 3))
+    if len(cs) == 0:
+        return 0.0, grad, None, np.inf
+    e, f, gl, hl = B.pair_energy(x[cs.verts], cs.is_ee, cs.eps_x, g)
+    act = np.nonzero(f < g)[0]
+    if len(act) == 0:
+        return 0.0, grad, None, float(f.min())
+    np.add.at(grad, cs.verts[act], gl[act].reshape(-1, 4, 3))
+    h = B.project_psd(hl[act])
+    dof = (3 * cs.verts[act][:, :, None] + np.arange(3)).reshape(-1, 12)
+    rows = np.repeat(dof, 12, axis=1).ravel()
+    cols = np.tile(dof, (1, 12)).ravel()
+    return float(e.sum()), grad, (rows, cols, h.ravel()), float(f.min())
+
+
+def min_distance(cs: ContactSet, x) -> float:
+    """Smallest distance [m] over the set (inf when empty)."""
+    if len(cs) == 0:
+        return np.inf
+    x4 = x[cs.verts]
+    d2 = np.full(len(cs), np.inf)
+    if (~cs.is_ee).any():
+        d2[~cs.is_ee] = classify_pt(x4[~cs.is_ee])[0]
+    if cs.is_ee.any():
+        d2[cs.is_ee] = classify_ee(x4[cs.is_ee])[0]
+    return float(np.sqrt(d2.min()))
+
+
+def ccd_step(cs: ContactSet, x0, dx, walls: Walls | None, dyn: np.ndarray) -> float:
+    """Largest step in [0, 1] along dx keeping every pair and wall distance >= 10% of now."""
+    t = 1.0
+    if len(cs):
+        t = min(t, float(accd(x0[cs.verts], dx[cs.verts], cs.is_ee).min()))
+    if walls is not None and len(walls.offsets) and len(dyn):
+        d = walls.distances(x0[dyn])
+        dn = dx[dyn] @ walls.normals.T
+        t = min(t, float(plane_toi(d.ravel(), dn.ravel()).min()))
+    return t
+
+
+def lagged_friction(cs: ContactSet, x, g: float, kappa: float, mu_pair: np.ndarray):
+    """Lagged friction data at x: (verts (N, 4), weights c (N, 4), tangent bases (N, 3, 2),
+    mu * lambda (N,)) for pairs within dhat; lambda = kappa |d b / d d| (IP-scaled force)."""
+    if len(cs) == 0:
+        return None
+    x4 = x[cs.verts]
+    e, f = B.pair_energy(x4, cs.is_ee, cs.eps_x, g, derivatives=False)
+    act = np.nonzero(f < g)[0]
+    if len(act) == 0:
+        return None
+    x4 = x4[act]
+    fam = np.empty(len(act), int)
+    perm = np.empty((len(act), 4), int)
+    ee = cs.is_ee[act]
+    for mask, cls in ((~ee, classify_pt), (ee, classify_ee)):
+        if mask.any():
+            _, fam[mask], perm[mask] = cls(x4[mask])
+    c = closest_weights(x4, fam, perm)
+    r = np.einsum("nk,nka->na", c, x4)
+    d = np.linalg.norm(r, axis=1)
+    _, b1, _ = B.barrier(d * d, g)
+    lam = kappa * np.abs(b1) * 2 * d
+    if ee.any():
+        m, _, _ = B.mollifier(_cross2(x4[ee]), cs.eps_x[act][ee])
+        lam[ee] *= m
+    basis = tangent_basis(r / np.maximum(d, 1e-300)[:, None])
+    return cs.verts[act], c, basis, mu_pair[act] * lam
+
+
+def _cross2(x4):
+    n = np.cross(x4[:, 1] - x4[:, 0], x4[:, 3] - x4[:, 2])
+    return (n * n).sum(1)
+
+
+def tangent_basis(n: np.ndarray) -> np.ndarray:
+    """(N, 3, 2) orthonormal tangent bases of unit normals n (N, 3)."""
+    a = np.where((np.abs(n[:, 0]) < 0.9)[:, None], [1.0, 0, 0], [0, 1.0, 0])
+    t1 = np.cross(n, a)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(n, t1)
+    return np.stack([t1, t2], 2)

@@ -1,0 +1,354 @@
+"""Backward-Euler IPC time stepping on the CPU (numpy + SciPy sparse direct solves).
+
+Each step minimises the incremental potential
+    E(q) = 1/2 |q - qtilde|_M^2 + h^2 (Psi_elastic + Psi_affine - f_ext . q)
+           + kappa sum b(d^2) + sum mu lambda f0(|u|) + wall terms
+with Newton's method: PSD-projected per-element Hessians, a sparse direct solve, a line search
+whose largest step comes from additive CCD (so no step creates an intersection), and IPC's
+stopping rule |dx|_inf / h < tol. The barrier stiffness kappa is adapted as in IPC.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import abd, contacts as C, elastic as El
+from .barrier import barrier, plane_energy
+from .friction import Friction
+from .system import System
+
+
+class StepFailure(RuntimeError):
+    """A step could not be completed: ``reason`` is diverged / stuck / inverted / no-converge."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(f"{reason}: {detail}")
+        self.reason, self.detail = reason, detail
+
+
+@dataclass(slots=True, kw_only=True)
+class Options:
+    """Solver settings, SI units. ``tol`` [m/s] Newton stopping velocity; ``eps_v`` [m/s]
+    friction smoothing velocity; ``adhesion`` [1/s^2] wall adhesion stiffness per unit mass for
+    sticky / slip walls."""
+
+    tol: float = 1e-3
+    max_newton: int = 200
+    eps_v: float = 1e-3
+    kappa_scale: float = 1e11
+    adhesion: float = 1e4
+
+
+@dataclass(slots=True)
+class StepStats:
+    newton: int
+    min_distance: float
+    kappa: float
+    wall_force: float       # total normal force of the walls [N]
+
+
+class IpcSolver:
+    """Steps a :class:`System` by ``dt`` [s] with gravity/wind ``accel`` [m/s^2]."""
+
+    def __init__(self, system: System, *, dt: float, accel, dhat: float, walls: C.Walls | None,
+                 scale: float, options: Options | None = None, mu_pairs=None):
+        self.s, self.h, self.dhat, self.walls = system, float(dt), float(dhat), walls
+        self.opt = options or Options()
+        self.scale = float(scale)
+        self.q, self.v = system.q0.copy(), system.v0.copy()
+        self.fext = system.gravity_force * 0 + _accel_force(system, np.asarray(accel, float))
+        self.J3 = sp.kron(system.J, sp.eye(3), format="csr")
+        self.g2 = self.dhat ** 2
+        self.dyn = np.nonzero(system.body_kind[system.surf_body] != 2)[0]
+        self.mu_pair = mu_pairs or _geo_mean
+        mbar = _average_mass(system)
+        d0 = (1e-8 * self.scale) ** 2
+        _, _, b2 = barrier(np.array([d0]), self.g2)
+        self.kappa_min = self.opt.kappa_scale * mbar / (4 * d0 * float(b2[0]))
+        self.kappa_max = 100 * self.kappa_min
+        self.kappa = self.kappa_min
+        self.prev_dmin = np.inf
+        self.adh_k = self.opt.adhesion * mbar
+
+    # ---- energy pieces ----
+    def _x(self, q):
+        return self.s.surface_x(q)
+
+    def energy(self, q, st) -> float:
+        h2, s = self.h ** 2, self.s
+        dq = (q - st["qt"]).ravel()
+        e = 0.5 * dq @ (s.mass @ dq) - h2 * float((self.fext * q).sum())
+        if len(s.tets):
+            F = El.deformation(q, s.tets, s.tet_binv)
+            e += h2 * El.energy(F, s.tet_vol, s.tet_mu, s.tet_lam)
+        for a in s.affine:
+            e += h2 * abd.orthogonality(q[a["nodes"][1:]].T, a["kappa_v"], derivatives=False)
+        x = self._x(q)
+        e += self.kappa * C.barrier_sum(st["cs"], x, self.g2)
+        e += self._walls(x, st, derivatives=False)
+        if st["fr"] is not None:
+            e += st["fr"].energy(x)
+        return e
+
+    def derivatives(self, q, st):
+        """(gradient (3nn,), Hessian CSR, min contact distance [m])."""
+        h2, s = self.h ** 2, self.s
+        nn = s.n_nodes
+        dq = (q - st["qt"]).ravel()
+        g = s.mass @ dq - h2 * self.fext.ravel()
+        rows, cols, vals = [], [], []
+        if len(s.tets):
+            F = El.deformation(q, s.tets, s.tet_binv)
+            gt = El.gradient(F, s.tet_vol, s.tet_g, s.tet_mu, s.tet_lam)
+            gq = np.zeros((nn, 3))
+            np.add.at(gq, s.tets, gt)
+            g += h2 * gq.ravel()
+            ht = El.hessian(F, s.tet_vol, s.tet_g, s.tet_mu, s.tet_lam)
+            dof = (3 * s.tets[:, :, None] + np.arange(3)).reshape(-1, 12)
+            rows.append(np.repeat(dof, 12, 1).ravel()); cols.append(np.tile(dof, (1, 12)).ravel())
+            vals.append(h2 * ht.ravel())
+        for a in s.affine:
+            nodes = a["nodes"][1:]
+            _, ga, ha = abd.orthogonality(q[nodes].T, a["kappa_v"])
+            dof = (3 * nodes[:, None] + np.arange(3)).ravel()
+            g[dof] += h2 * ga.T.ravel()
+            rows.append(np.repeat(dof, 9)); cols.append(np.tile(dof, 9)); vals.append(h2 * ha.ravel())
+        H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(3 * nn, 3 * nn)).tocsr() if vals else sp.csr_matrix((3 * nn, 3 * nn))
+        H = H + s.mass
+        gs, hs, dmin = self._surface_derivatives(q, st)
+        g += self.J3.T @ gs.ravel()
+        if hs is not None:
+            H = H + self.J3.T @ hs @ self.J3
+        return g, H.tocsr(), dmin
+
+    def _surface_derivatives(self, q, st):
+        x = self._x(q)
+        ns = len(x)
+        _, gb, tb, d2 = C.barrier_derivatives(st["cs"], x, self.g2)
+        grad = self.kappa * gb
+        trip = [] if tb is None else [(tb[0], tb[1], self.kappa * tb[2])]
+        gw, tw = self._walls(x, st, derivatives=True)
+        grad += gw
+        trip += tw
+        if st["fr"] is not None:
+            _, gf, tf = st["fr"].derivatives(x)
+            grad += gf
+            trip.append(tf)
+        hs = None
+        if trip:
+            r, c, v = (np.concatenate(t) for t in zip(*trip))
+            hs = sp.coo_matrix((v, (r, c)), shape=(3 * ns, 3 * ns)).tocsr()
+        dw = np.inf
+        if self.walls is not None and len(self.dyn):
+            dw = float(self.walls.distances(x[self.dyn]).min())
+        return grad, hs, min(math.sqrt(d2) if np.isfinite(d2) else np.inf, dw)
+
+    def _walls(self, x, st, *, derivatives):
+        """Wall barrier and sticky/slip adhesion: energy, or (grad (ns, 3), triplets)."""
+        w = self.walls
+        if w is None or not len(self.dyn):
+            return 0.0 if not derivatives else (np.zeros_like(x), [])
+        xd = x[self.dyn]
+        d = w.distances(xd)                                  # (nd, k)
+        e, de, d2e = plane_energy(d, self.g2)
+        adh = st["adh"]
+        if not derivatives:
+            tot = self.kappa * float(e.sum())
+            if adh is not None:
+                tot += _adhesion(xd, adh, self.adh_k, w)[0]
+            return tot
+        grad = np.zeros_like(x)
+        grad[self.dyn] = self.kappa * de @ w.normals
+        hb = self.kappa * np.einsum("nk,ka,kb->nab", d2e, w.normals, w.normals)
+        if adh is not None:
+            _, ga, ha = _adhesion(xd, adh, self.adh_k, w)
+            grad[self.dyn] += ga
+            hb = hb + ha
+        dof = 3 * self.dyn[:, None] + np.arange(3)
+        rows = np.repeat(dof, 3, 1).ravel()
+        cols = np.tile(dof, (1, 3)).ravel()
+        return grad, [(rows, cols, hb.ravel())]
+
+    # ---- one time step ----
+    def step(self) -> StepStats:
+        s, h = self.s, self.h
+        qt = self.q.copy()
+        qtilde = qt + h * self.v
+        xt = self._x(qt)
+        st = {"qt": qtilde, "cs": C.candidates(s, xt, xt, self.dhat), "fr": None, "adh": None}
+        self._lag(xt, st)
+        q = qt.copy()
+        dmin = np.inf
+        for it in range(1, self.opt.max_newton + 1):
+            g, H, dmin = self.derivatives(q, st)
+            p = _solve(H, -g).reshape(-1, 3)
+            if not np.isfinite(p).all():
+                raise StepFailure("diverged", f"Newton direction is not finite at iteration {it}")
+            dx = self.J3 @ p.ravel()
+            dxv = np.abs(dx).max(initial=0.0)
+            if len(s.elastic_nodes):
+                dxv = max(dxv, float(np.abs(p[s.elastic_nodes]).max()))
+            if dxv / h < self.opt.tol * self.scale and it > 1:
+                break
+            q = self._line_search(q, p, dx.reshape(-1, 3), st, it)
+            self._update_kappa(dmin)
+        else:
+            raise StepFailure("no-converge", f"Newton did not converge in {self.opt.max_newton} "
+                              f"iterations (last |dx|/h = {dxv / h:.3g} m/s)")
+        self._check(q)
+        self.v = (q - qt) / h
+        self.q = q
+        x = self._x(q)
+        cs = C.candidates(s, x, x, self.dhat)
+        md = C.min_distance(cs, x)
+        if self.walls is not None and len(self.dyn):
+            md = min(md, float(self.walls.distances(x[self.dyn]).min()))
+        return StepStats(newton=it, min_distance=md, kappa=self.kappa,
+                         wall_force=self.wall_force(x))
+
+    def _line_search(self, q, p, dx, st, it):
+        x = self._x(q)
+        st["cs"] = C.candidates(self.s, x, x + dx, self.dhat)
+        alpha = C.ccd_step(st["cs"], x, dx, self.walls, self.dyn)
+        e0 = self.energy(q, st)
+        alpha = self._no_inversion(q, p, alpha)
+        while alpha > 1e-12:
+            qn = q + alpha * p
+            e = self.energy(qn, st)
+            if np.isfinite(e) and e <= e0 + 1e-12 * abs(e0):
+                return qn
+            alpha *= 0.5
+        raise StepFailure("stuck", f"line search made no progress at Newton iteration {it}")
+
+    def _no_inversion(self, q, p, alpha):
+        s = self.s
+        if not len(s.tets):
+            return alpha
+        while alpha > 1e-12:
+            F = El.deformation(q + alpha * p, s.tets, s.tet_binv)
+            if (np.linalg.det(F) > 0).all():
+                return alpha
+            alpha *= 0.5
+        return alpha
+
+    def _update_kappa(self, dmin):
+        eps = 1e-2 * self.dhat
+        if self.prev_dmin < eps and dmin < eps and dmin < self.prev_dmin:
+            self.kappa = min(self.kappa_max, 2 * self.kappa)
+        self.prev_dmin = dmin
+
+    def _lag(self, xt, st):
+        """Friction and adhesion data lagged at the step's start; kappa from IPC's gradient
+        balance when contacts are active."""
+        s = self.s
+        cs = st["cs"]
+        body = s.surf_body
+        mu = self.mu_pair(s.body_friction[body[cs.verts[:, 0]]],
+                          s.body_friction[body[cs.verts[:, -1]]]) if len(cs) else np.zeros(0)
+        self._init_kappa(st)
+        parts = []
+        fr = C.lagged_friction(cs, xt, self.g2, self.kappa, mu)
+        if fr is not None:
+            parts.append(fr)
+        w = self.walls
+        if w is not None and len(self.dyn):
+            d = w.distances(xt[self.dyn])
+            vi, ki = np.nonzero(d < self.dhat)
+            if len(vi) and w.friction > 0:
+                _, de, _ = plane_energy(d[vi, ki], self.g2)
+                verts = np.repeat(self.dyn[vi][:, None], 4, 1)
+                c = np.zeros((len(vi), 4)); c[:, 0] = 1
+                parts.append((verts, c, C.tangent_basis(w.normals[ki]), w.friction * self.kappa * np.abs(de)))
+            if len(vi) and w.condition in ("sticky", "slip"):
+                st["adh"] = (vi, ki, d[vi, ki], xt[self.dyn][vi], w.condition == "sticky")
+        if parts:
+            st["fr"] = Friction(*(np.concatenate(a) for a in zip(*parts)), x_t=xt,
+                                eps=self.opt.eps_v * self.h)
+
+    def _init_kappa(self, st):
+        x = self._x(self.q)
+        _, gb, _, _ = C.barrier_derivatives(st["cs"], x, self.g2)
+        if self.walls is not None and len(self.dyn):
+            _, de, _ = plane_energy(self.walls.distances(x[self.dyn]), self.g2)
+            gb[self.dyn] += de @ self.walls.normals
+        gbq = self.J3.T @ gb.ravel()
+        nb = float(gbq @ gbq)
+        if nb <= 0:
+            return
+        kq = self.kappa
+        self.kappa = 0.0
+        st2 = dict(st, fr=None, adh=None)
+        ge, _, _ = self.derivatives(self.q, st2)
+        self.kappa = kq
+        k = -float(gbq @ ge) / nb
+        self.kappa = min(self.kappa_max, max(self.kappa_min, k, self.kappa))
+
+    def _check(self, q):
+        if not np.isfinite(q).all():
+            raise StepFailure("diverged", "positions are not finite")
+        s = self.s
+        if len(s.tets):
+            F = El.deformation(q, s.tets, s.tet_binv)
+            bad = int((np.linalg.det(F) <= 0).sum())
+            if bad:
+                raise StepFailure("inverted", f"{bad} tets inverted")
+
+    def wall_force(self, x) -> float:
+        """Total normal force of the walls on the objects [N] (physical: kappa b' / h^2)."""
+        if self.walls is None or not len(self.dyn):
+            return 0.0
+        _, de, _ = plane_energy(self.walls.distances(x[self.dyn]), self.g2)
+        return float(self.kappa * np.abs(de).sum() / self.h ** 2)
+
+
+def _adhesion(xd, adh, k, walls):
+    """Sticky / slip walls: vertices touching a wall at the step's start may not leave it
+    (1/2 k max(0, d - d_t)^2) and, when sticky, not slide (1/2 k |tangential motion|^2)."""
+    vi, ki, dt, x0, sticky = adh
+    n = walls.normals[ki]
+    d = np.einsum("na,na->n", xd[vi], n) - walls.offsets[ki]
+    sep = np.maximum(d - dt, 0.0)
+    e = 0.5 * k * float((sep * sep).sum())
+    ga = np.zeros_like(xd)
+    ha = np.zeros((len(xd), 3, 3))
+    np.add.at(ga, vi, (k * sep)[:, None] * n)
+    np.add.at(ha, vi, k * (sep > 0)[:, None, None] * np.einsum("na,nb->nab", n, n))
+    if sticky:
+        r = xd[vi] - x0
+        rt = r - np.einsum("na,na->n", r, n)[:, None] * n
+        e += 0.5 * k * float((rt * rt).sum())
+        np.add.at(ga, vi, k * rt)
+        np.add.at(ha, vi, k * (np.eye(3) - np.einsum("na,nb->nab", n, n)))
+    return e, ga, ha
+
+
+def _solve(H, b):
+    try:
+        return spla.spsolve(H.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
+    except RuntimeError as exc:
+        raise StepFailure("diverged", f"sparse solve failed: {exc}") from exc
+
+
+def _geo_mean(a, b):
+    return np.sqrt(np.maximum(a, 0) * np.maximum(b, 0))
+
+
+def _average_mass(s: System) -> float:
+    ms = list(s.node_mass[s.elastic_nodes]) + [a["mass"] for a in s.affine]
+    return float(np.mean(ms)) if ms else 1.0
+
+
+def _accel_force(s: System, accel):
+    """Generalized force of a uniform acceleration field: m_i a on elastic nodes, (M a, 0) on
+    affine bodies."""
+    f = np.zeros_like(s.q0)
+    f[s.elastic_nodes] = s.node_mass[s.elastic_nodes, None] * accel
+    for a in s.affine:
+        f[a["nodes"][0]] = a["mass"] * accel
+    return f
