@@ -42,30 +42,70 @@ class ContactSet:
         return len(self.verts)
 
 
-def _pair_filter(sys_: System, va, vb):
-    """Keep pairs of different bodies unless that body is elastic (self contact); never two
-    static primitives."""
-    ba, bb = sys_.surf_body[va], sys_.surf_body[vb]
+def _groups(sys_: System):
+    """Per body: (surface vertices, faces rows, edges rows); cached on the system."""
+    g = getattr(sys_, "_groups_cache", None)
+    if g is None:
+        fb, eb = sys_.surf_body[sys_.faces[:, 0]], sys_.surf_body[sys_.edges[:, 0]]
+        g = [(np.nonzero(sys_.surf_body == b)[0], np.nonzero(fb == b)[0], np.nonzero(eb == b)[0])
+             for b in range(len(sys_.bodies))]
+        sys_._groups_cache = g
+    return g
+
+
+def _body_pairs(sys_: System, lo, hi):
+    """Body pairs (a <= b) that may touch: different bodies, not both static, boxes overlapping;
+    an elastic body with itself (self contact)."""
     kind = sys_.body_kind
-    same = ba == bb
-    return ~(same & (kind[ba] != 0)) & ~((kind[ba] == STATIC) & (kind[bb] == STATIC))
+    out = []
+    for a in range(len(kind)):
+        for b in range(a, len(kind)):
+            if a == b and kind[a] != 0:
+                continue
+            if kind[a] == STATIC and kind[b] == STATIC:
+                continue
+            if a != b and ((lo[a] > hi[b]).any() or (lo[b] > hi[a]).any()):
+                continue
+            out.append((a, b))
+    return out
 
 
 def candidates(sys_: System, x0, x1, dhat: float) -> ContactSet:
-    """Point-triangle and edge-edge pairs whose trajectories from x0 to x1 come within dhat."""
+    """Point-triangle and edge-edge pairs whose trajectories from x0 to x1 come within dhat.
+
+    Pairs are searched body pair by body pair; trajectories are boxed in a frame moving with
+    the pair's mean displacement (distances at each instant are unchanged), so a fast object
+    does not make every primitive of its own a candidate."""
+    groups = _groups(sys_)
     faces, edges = sys_.faces, sys_.edges
-    verts = np.arange(len(x0))[:, None]
-    lo_v, hi_v = trajectory_boxes(x0, x1, verts, dhat)
-    lo_f, hi_f = trajectory_boxes(x0, x1, faces, 0.0)
-    pt = box_pairs(lo_v, hi_v, lo_f, hi_f)
-    v, f = pt[:, 0], faces[pt[:, 1]]
-    keep = (f != v[:, None]).all(1) & _pair_filter(sys_, v, f[:, 0])
-    ptv = np.concatenate([v[keep, None], f[keep]], 1)
-    lo_e, hi_e = trajectory_boxes(x0, x1, edges, 0.5 * dhat)
-    ee = box_pairs(lo_e, hi_e, lo_e, hi_e, same=True)
-    ea, eb = edges[ee[:, 0]], edges[ee[:, 1]]
-    keep = ((ea[:, :, None] != eb[:, None, :]).all((1, 2)) & _pair_filter(sys_, ea[:, 0], eb[:, 0]))
-    eev = np.concatenate([ea[keep], eb[keep]], 1)
+    lo = np.array([np.minimum(x0[g[0]], x1[g[0]]).min(0) - dhat if len(g[0]) else np.full(3, np.inf)
+                   for g in groups])
+    hi = np.array([np.maximum(x0[g[0]], x1[g[0]]).max(0) + dhat if len(g[0]) else np.full(3, -np.inf)
+                   for g in groups])
+    pts, ees = [], []
+    for a, b in _body_pairs(sys_, lo, hi):
+        va, fa, ea = groups[a]
+        vb, fb, eb = groups[b]
+        idx = va if a == b else np.concatenate([va, vb])
+        shift = (x1[idx] - x0[idx]).mean(0)
+        y1 = x1 - shift
+        for vs, fs in ((va, fb),) if a == b else ((va, fb), (vb, fa)):
+            lv, hv = trajectory_boxes(x0, y1, vs[:, None], dhat)
+            lf, hf = trajectory_boxes(x0, y1, faces[fs], 0.0)
+            pr = box_pairs(lv, hv, lf, hf)
+            v, f = vs[pr[:, 0]], faces[fs[pr[:, 1]]]
+            pts.append(np.concatenate([v[:, None], f], 1)[(f != v[:, None]).all(1)])
+        la, ha = trajectory_boxes(x0, y1, edges[ea], 0.5 * dhat)
+        if a == b:
+            pr = box_pairs(la, ha, la, ha, same=True)
+            e1, e2 = edges[ea[pr[:, 0]]], edges[ea[pr[:, 1]]]
+        else:
+            lb, hb = trajectory_boxes(x0, y1, edges[eb], 0.5 * dhat)
+            pr = box_pairs(la, ha, lb, hb)
+            e1, e2 = edges[ea[pr[:, 0]]], edges[eb[pr[:, 1]]]
+        ees.append(np.concatenate([e1, e2], 1)[(e1[:, :, None] != e2[:, None, :]).all((1, 2))])
+    ptv = np.concatenate(pts) if pts else np.zeros((0, 4), np.int64)
+    eev = np.concatenate(ees) if ees else np.zeros((0, 4), np.int64)
     r = sys_.rest_x
     la = ((r[eev[:, 1]] - r[eev[:, 0]]) ** 2).sum(1)
     lb = ((r[eev[:, 3]] - r[eev[:, 2]]) ** 2).sum(1)

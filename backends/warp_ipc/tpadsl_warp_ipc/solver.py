@@ -187,6 +187,8 @@ class IpcSolver:
         dmin = np.inf
         for it in range(1, self.opt.max_newton + 1):
             g, H, dmin = self.derivatives(q, st)
+            if self.s.fixed.any():
+                H, g = _dirichlet(H, g, np.repeat(self.s.fixed, 3))
             p = _solve(H, -g).reshape(-1, 3)
             if not np.isfinite(p).all():
                 raise StepFailure("diverged", f"Newton direction is not finite at iteration {it}")
@@ -326,6 +328,13 @@ def _adhesion(xd, adh, k, walls):
         np.add.at(ga, vi, k * rt)
         np.add.at(ha, vi, k * (np.eye(3) - np.einsum("na,nb->nab", n, n)))
     return e, ga, ha
+
+
+def _dirichlet(H, g, fixed):
+    """Hold fixed DOFs: their rows and columns become identity, their gradient zero."""
+    keep = sp.diags((~fixed).astype(float))
+    H = (keep @ H @ keep + sp.diags(fixed.astype(float))).tocsr()
+    return H, np.where(fixed, 0.0, g)
 
 
 def _solve(H, b):

@@ -39,6 +39,7 @@ class Body:
     density: float = 1000.0
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     friction: float = 0.5
+    pinned: np.ndarray | None = None   # (n,) bool: elastic vertices held at their rest place
 
 
 @dataclass(slots=True)
@@ -68,6 +69,8 @@ class System:
     body_kind: np.ndarray
     body_friction: np.ndarray
     elastic_nodes: np.ndarray    # node indices of elastic vertices
+    fixed: np.ndarray            # (nn,) bool: nodes held fixed (Dirichlet)
+    _groups_cache: list | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -88,6 +91,7 @@ def build_system(bodies: list[Body], *, gravity) -> System:
     mrows, mcols, mvals = [], [], []
     jr, jc, jv, xc, sbody, faces, rest = [], [], [], [], [], [], []
     tets, mus, lams, binvs, vols, gs, affine, body_surface, el_nodes = [], [], [], [], [], [], [], [], []
+    fixed = []
     grav = np.asarray(gravity, float)
     gforce = []
     nn = ns = 0
@@ -113,6 +117,7 @@ def build_system(bodies: list[Body], *, gravity) -> System:
             jr.append(sidx); jc.append(nn + surf); jv.append(np.ones(len(surf)))
             xc.append(np.zeros((len(surf), 3)))
             el_nodes.append(nn + np.arange(len(m)))
+            fixed.append(np.zeros(len(m), bool) if b.pinned is None else np.asarray(b.pinned, bool))
             nn += len(b.vertices)
         elif b.kind == AFFINE:
             mass, com, s2, vol = abd.mass_properties(b.vertices, b.tets, b.density)
@@ -129,6 +134,7 @@ def build_system(bodies: list[Body], *, gravity) -> System:
             jr.append(np.repeat(sidx, 4)); jc.append(np.tile(nodes, len(surf))); jv.append(w.ravel())
             xc.append(np.zeros((len(surf), 3)))
             affine.append(dict(nodes=nodes, kappa_v=b.youngs * vol, mass=mass, body=bi))
+            fixed.append(np.zeros(4, bool))
             nn += 4
         else:
             xc.append(b.vertices[surf])
@@ -149,4 +155,4 @@ def build_system(bodies: list[Body], *, gravity) -> System:
         tet_binv=cat(binvs, (0, 3, 3)), tet_vol=cat(vols, (0,)), tet_g=cat(gs, (0, 4, 3)),
         tet_mu=cat(mus, (0,)), tet_lam=cat(lams, (0,)), affine=affine, body_surface=body_surface,
         body_kind=np.array([b.kind for b in bodies]), body_friction=np.array([b.friction for b in bodies]),
-        elastic_nodes=cat(el_nodes, (0,)).astype(np.int64))
+        elastic_nodes=cat(el_nodes, (0,)).astype(np.int64), fixed=cat(fixed, (0,)).astype(bool))
