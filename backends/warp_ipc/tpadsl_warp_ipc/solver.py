@@ -74,6 +74,9 @@ class IpcSolver:
         self.kappa = self.kappa_min
         self.prev_dmin = np.inf
         self.adh_k = self.opt.adhesion * mbar
+        # stop when the step's velocity change is below tol * scale, and well below the
+        # friction smoothing velocity (else Newton stops inside the smoothed stick zone)
+        self.tol = min(self.opt.tol * self.scale, 0.1 * self.opt.eps_v)
 
     # ---- energy pieces ----
     def _x(self, q):
@@ -196,7 +199,7 @@ class IpcSolver:
             dxv = np.abs(dx).max(initial=0.0)
             if len(s.elastic_nodes):
                 dxv = max(dxv, float(np.abs(p[s.elastic_nodes]).max()))
-            if dxv / h < self.opt.tol * self.scale and it > 1:
+            if dxv / h < self.tol and it > 1:
                 break
             q = self._line_search(q, p, dx.reshape(-1, 3), st, it)
             self._update_kappa(dmin)
