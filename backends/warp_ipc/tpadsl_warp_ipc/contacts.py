@@ -122,7 +122,7 @@ def barrier_sum(cs: ContactSet, x, g: float) -> float:
     return float(e.sum())
 
 
-def barrier_derivatives(cs: ContactSet, x, g: float):
+def barrier_derivatives(cs: ContactSet, x, g: float, *, hessian=True):
     """(energy, grad (ns, 3), Hessian triplets in surface DOFs, min squared distance)."""
     ns = len(x)
     grad = np.zeros((ns, 3))
@@ -133,6 +133,8 @@ def barrier_derivatives(cs: ContactSet, x, g: float):
     if len(act) == 0:
         return 0.0, grad, None, float(f.min())
     np.add.at(grad, cs.verts[act], gl[act].reshape(-1, 4, 3))
+    if not hessian:
+        return float(e.sum()), grad, None, float(f.min())
     h = B.project_psd(hl[act])
     dof = (3 * cs.verts[act][:, :, None] + np.arange(3)).reshape(-1, 12)
     rows = np.repeat(dof, 12, axis=1).ravel()

@@ -29,7 +29,9 @@ def rest_data(x: np.ndarray, tets: np.ndarray):
     vol = np.linalg.det(ds) / 6.0
     if (vol <= 0).any():
         raise ValueError(f"{int((vol <= 0).sum())} tets with non-positive rest volume")
-    binv = np.linalg.inv(ds)
+    from .linsolve import inv3
+
+    binv = inv3(ds)
     g = np.concatenate([-binv.sum(1, keepdims=True), binv], axis=1)   # (m, 4, 3)
     return binv, vol, g
 
@@ -110,7 +112,7 @@ def hessian(F, vol, g, mu, lam, *, project=True):
     if project:
         vals = np.maximum(vals, 0.0)
     w = np.einsum("naj,nmij->nmai", g, modes).reshape(len(F), 9, 12)
-    return vol[:, None, None] * np.einsum("nm,nmi,nmk->nik", vals, w, w)
+    return np.matmul(np.swapaxes(w * (vol[:, None] * vals)[:, :, None], 1, 2), w)
 
 
 def hessian_f_exact(F, mu, lam):

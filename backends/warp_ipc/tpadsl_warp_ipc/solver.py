@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import abd, contacts as C, elastic as El
 from .barrier import barrier, plane_energy
@@ -74,6 +73,8 @@ class IpcSolver:
         self.kappa = self.kappa_min
         self.prev_dmin = np.inf
         self.adh_k = self.opt.adhesion * mbar
+        self._tets_asm = None
+        self.abd_dofs = [(3 * a["nodes"][:, None] + np.arange(3)).ravel() for a in system.affine]
         # stop when the step's velocity change is below tol * scale, and well below the
         # friction smoothing velocity (else Newton stops inside the smoothed stick zone)
         self.tol = min(self.opt.tol * self.scale, 0.1 * self.opt.eps_v)
@@ -98,42 +99,51 @@ class IpcSolver:
             e += st["fr"].energy(x)
         return e
 
-    def derivatives(self, q, st):
-        """(gradient (3nn,), Hessian CSR, min contact distance [m])."""
+    def derivatives(self, q, st, *, hessian=True):
+        """(gradient (3nn,), Hessian CSR or None, min contact distance [m])."""
         h2, s = self.h ** 2, self.s
         nn = s.n_nodes
         dq = (q - st["qt"]).ravel()
         g = s.mass @ dq - h2 * self.fext.ravel()
-        rows, cols, vals = [], [], []
+        H = s.mass.copy() if hessian else None
         if len(s.tets):
             F = El.deformation(q, s.tets, s.tet_binv)
             gt = El.gradient(F, s.tet_vol, s.tet_g, s.tet_mu, s.tet_lam)
             gq = np.zeros((nn, 3))
             np.add.at(gq, s.tets, gt)
             g += h2 * gq.ravel()
-            ht = El.hessian(F, s.tet_vol, s.tet_g, s.tet_mu, s.tet_lam)
-            dof = (3 * s.tets[:, :, None] + np.arange(3)).reshape(-1, 12)
-            rows.append(np.repeat(dof, 12, 1).ravel()); cols.append(np.tile(dof, (1, 12)).ravel())
-            vals.append(h2 * ht.ravel())
+            if hessian:
+                H = H + self._tet_assembler()(h2 * El.hessian(F, s.tet_vol, s.tet_g, s.tet_mu, s.tet_lam))
+        rows, cols, vals = [], [], []
         for a in s.affine:
             nodes = a["nodes"][1:]
             _, ga, ha = abd.orthogonality(q[nodes].T, a["kappa_v"])
             dof = (3 * nodes[:, None] + np.arange(3)).ravel()
             g[dof] += h2 * ga.T.ravel()
             rows.append(np.repeat(dof, 9)); cols.append(np.tile(dof, 9)); vals.append(h2 * ha.ravel())
-        H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(3 * nn, 3 * nn)).tocsr() if vals else sp.csr_matrix((3 * nn, 3 * nn))
-        H = H + s.mass
-        gs, hs, dmin = self._surface_derivatives(q, st)
+        if hessian and vals:
+            H = H + sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                  shape=(3 * nn, 3 * nn)).tocsr()
+        gs, hs, dmin = self._surface_derivatives(q, st, hessian=hessian)
         g += self.J3.T @ gs.ravel()
-        if hs is not None:
+        if hessian and hs is not None:
             H = H + self.J3.T @ hs @ self.J3
-        return g, H.tocsr(), dmin
+        return g, (H.tocsr() if hessian else None), dmin
 
-    def _surface_derivatives(self, q, st):
+    def _tet_assembler(self):
+        if self._tets_asm is None:
+            from .linsolve import PatternAssembler
+
+            dof = (3 * self.s.tets[:, :, None] + np.arange(3)).reshape(-1, 12)
+            n = 3 * self.s.n_nodes
+            self._tets_asm = PatternAssembler(np.repeat(dof, 12, 1).ravel(),
+                                              np.tile(dof, (1, 12)).ravel(), (n, n))
+        return self._tets_asm
+
+    def _surface_derivatives(self, q, st, *, hessian=True):
         x = self._x(q)
         ns = len(x)
-        _, gb, tb, d2 = C.barrier_derivatives(st["cs"], x, self.g2)
+        _, gb, tb, d2 = C.barrier_derivatives(st["cs"], x, self.g2, hessian=hessian)
         grad = self.kappa * gb
         trip = [] if tb is None else [(tb[0], tb[1], self.kappa * tb[2])]
         gw, tw = self._walls(x, st, derivatives=True)
@@ -144,7 +154,7 @@ class IpcSolver:
             grad += gf
             trip.append(tf)
         hs = None
-        if trip:
+        if trip and hessian:
             r, c, v = (np.concatenate(t) for t in zip(*trip))
             hs = sp.coo_matrix((v, (r, c)), shape=(3 * ns, 3 * ns)).tocsr()
         dw = np.inf
@@ -192,7 +202,7 @@ class IpcSolver:
             g, H, dmin = self.derivatives(q, st)
             if self.s.fixed.any():
                 H, g = _dirichlet(H, g, np.repeat(self.s.fixed, 3))
-            p = _solve(H, -g).reshape(-1, 3)
+            p = _solve(H, -g, self.abd_dofs).reshape(-1, 3)
             if not np.isfinite(p).all():
                 raise StepFailure("diverged", f"Newton direction is not finite at iteration {it}")
             dx = self.J3 @ p.ravel()
@@ -278,7 +288,7 @@ class IpcSolver:
 
     def _init_kappa(self, st):
         x = self._x(self.q)
-        _, gb, _, _ = C.barrier_derivatives(st["cs"], x, self.g2)
+        _, gb, _, _ = C.barrier_derivatives(st["cs"], x, self.g2, hessian=False)
         if self.walls is not None and len(self.dyn):
             _, de, _ = plane_energy(self.walls.distances(x[self.dyn]), self.g2)
             gb[self.dyn] += de @ self.walls.normals
@@ -289,7 +299,7 @@ class IpcSolver:
         kq = self.kappa
         self.kappa = 0.0
         st2 = dict(st, fr=None, adh=None)
-        ge, _, _ = self.derivatives(self.q, st2)
+        ge, _, _ = self.derivatives(self.q, st2, hessian=False)
         self.kappa = kq
         k = -float(gbq @ ge) / nb
         self.kappa = min(self.kappa_max, max(self.kappa_min, k, self.kappa))
@@ -340,10 +350,12 @@ def _dirichlet(H, g, fixed):
     return H, np.where(fixed, 0.0, g)
 
 
-def _solve(H, b):
+def _solve(H, b, groups=()):
+    from .linsolve import LinearSolveError, solve
+
     try:
-        return spla.spsolve(H.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
-    except RuntimeError as exc:
+        return solve(H, b, groups=groups)
+    except LinearSolveError as exc:
         raise StepFailure("diverged", f"sparse solve failed: {exc}") from exc
 
 
