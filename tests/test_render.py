@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from tpadsl.backends import BackendError, load_backend
-from tpadsl.compile import compile_file
-from tpadsl.sample import Sampler
+from tpadsl.compiler import compile_file
+from tpadsl.sampler import Sampler
 from tpadsl.simresult import Provenance, SimResult, SimResultWriter, hash_scene, result_dir
 
 pytest.importorskip("bpy", reason="the blender backend needs bpy (backends/blender)")
@@ -83,6 +83,11 @@ def make_scene(base, objects, *, light=3.0, texture="checker", boundary="floor",
                             material=o.get("material", "rigid"))
         obj["velocity"] = list(o.get("velocity", [0.0, 0.0, 0.0]))
         s["objects"].append(obj)
+    ids = {o["id"] for o in s["objects"]}   # the dynamic model may name only objects that remain
+    dyn = s["dynamic"]
+    dyn["roles"] = {r: i for r, i in dyn["roles"].items() if i in ids}
+    dyn["constraints"] = [c for c in dyn["constraints"]
+                          if all(op.get("ref", {"object": None})["object"] in ids | {None} for op in c["operands"])]
     return s
 
 

@@ -1,130 +1,38 @@
-"""Scene files: the JSON record of one sampled scene, its schema, reading and writing.
+"""Scenes: the typed :class:`Scene` every consumer reads, and scene files (schema, reading,
+writing).
 
 A scene file holds the whole parse tree (every feature's label and value), the dynamic model
 (name, variants, relation, roles) with every constraint and its operands' final values, the
 simulator family, the seed, index, attempts, IR hash and tool version: enough to replay it.
+
+:meth:`Scene.from_file` / :meth:`Scene.from_json` are the one place a scene is loaded and
+validated (JSON Schema, then references and values); :meth:`Scene.to_json` gives back the dict
+the file holds, so ``dumps(Scene.from_json(d).to_json()) == dumps(d)``. The component types
+are in :mod:`tpadsl.scenetypes` and re-exported here.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import tempfile
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Mapping
 
-from . import __version__
 from .errors import SceneFormatError
+from .scenecodec import scene_from_json, scene_to_json
+from .scenetypes import (DEFAULT_DOMAIN, Constraint, Domain, DynamicModel, Environment, Feature, Node, Operand,
+                         OperandRef, Provenance, Relabel, RenderSettings, SceneObject, Vec3)
+
+__all__ = ["SCENE_FORMAT", "SCENE_FORMAT_VERSION", "Scene", "DEFAULT_DOMAIN", "Constraint", "Domain", "DynamicModel",
+           "Environment", "Feature", "Node", "Operand", "OperandRef", "Provenance", "Relabel", "RenderSettings",
+           "SceneObject", "Vec3", "dumps", "scene_filename", "write_atomic", "load_schema", "validate",
+           "read_scene", "render_output", "as_scene", "scene_dict"]
 
 SCENE_FORMAT = "tpadsl.scene"
 SCENE_FORMAT_VERSION = 1
-
-
-def _jsonv(v, is_int=False):
-    t = type(v)
-    if t is float and not is_int and -math.inf < v < math.inf:
-        return v
-    if t is tuple:
-        if not all(math.isfinite(x) for x in v):
-            return [x if math.isfinite(x) else ("inf" if x > 0 else "-inf") for x in v]
-        return list(v)
-    if is_int:
-        return int(v)
-    if isinstance(v, float) and math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return v
-
-
-def build_scene(sampler, *, tree, objs, chosen, ctx, seed, index, attempts, reassigned) -> dict:
-    """The JSON-ready dict of one scene (called by the sampler)."""
-    ir = sampler.ir
-
-    def node_json(n):
-        out = {"id": n["id"], "symbol": n["symbol"]}
-        o = n.get("_obj")
-        if o is not None:
-            attrs = {a: {} for a in o.plan.attrs}
-            labels, values = o.labels, o.values
-            for f in o.plan.features:
-                v = values[f.key]
-                t = type(v)
-                if t is tuple and f.plain:
-                    v = list(v) if -math.inf < min(v) and max(v) < math.inf else _jsonv(v)
-                elif not (t is str or (t is float and f.plain and -math.inf < v < math.inf)):
-                    v = _jsonv(v, f.is_int)
-                attrs[f.attr][f.name] = {"label": labels[f.key], "value": v}
-            out["attributes"] = attrs
-        out["children"] = [node_json(c) for c in n["children"]]
-        return out
-
-    objects = []
-    env = render = None
-    for o in objs:
-        tags = o.plan.tags
-        if "environment" in tags and env is None:
-            env = o.id
-        if "render" in tags and render is None:
-            render = o.id
-        if not o.is_object:
-            continue
-        b = o.plan.binds
-        binds = {name: _jsonv(o.values[key]) for name, key in b.items()}
-        rec = {"id": o.id, "symbol": o.symbol,
-               "pool": "target" if "target" in tags else ("collision" if "collision" in tags else None),
-               "static": o.plan.static, "binds": binds,
-               "bind_labels": {name: o.labels[key] for name, key in b.items()}}
-        if "velocity_value" in b and "velocity_direction" in b:
-            vv, vd = o.values[b["velocity_value"]], o.values[b["velocity_direction"]]
-            rec["velocity"] = [vv * vd[0], vv * vd[1], vv * vd[2]]
-        objects.append(rec)
-
-    model = chosen["model"]
-    roles = chosen["roles"]
-    cons = []
-    for c in chosen["constraints"]:
-        ops = []
-        for op in c.ops:
-            rec = {"text": op.text, "fixed": op.fixed, "value": _jsonv(op.fn(ctx))}
-            if op.role is not None:
-                rec["ref"] = {"role": op.role, "object": roles[op.role].id, "feature": op.key}
-                if op.comp is not None:
-                    rec["ref"]["component"] = op.comp
-            ops.append(rec)
-        cons.append({"kind": c.kind, "span": c.span, "params": dict(c.params), "operands": ops})
-
-    return {
-        "format": SCENE_FORMAT,
-        "format_version": SCENE_FORMAT_VERSION,
-        "tool_version": __version__,
-        "ir": {"hash": sampler.program.hash, "source": sampler.source,
-               "grammar": ir["grammar"]["name"], "grammar_version": ir["grammar"]["version"]},
-        "seed": seed,
-        "index": index,
-        "attempts": attempts,
-        "domain": {"min": list(sampler.dmin), "max": list(sampler.dmax)},
-        "simulator": simulator_family(sampler.sim_rules, objs),
-        "environment": env,
-        "render": render,
-        "objects": objects,
-        "dynamic": {"model": model.name, "variants": list(chosen["variants"]), "relation": chosen["relation"],
-                    "roles": {k: v.id for k, v in roles.items()}, "constraints": cons},
-        "reassigned": reassigned,
-        "tree": node_json(tree),
-    }
-
-
-def simulator_family(rules, objs):
-    """The first simulator rule that matches (e.g. MPM when any object is fluid)."""
-    for r in rules:
-        w = r["when"]
-        if w is None:
-            return r["family"]
-        keys, labels = w["features"], set(w["labels"])
-        hits = [o.labels[keys[o.symbol]] in labels for o in objs if o.symbol in keys]
-        if (w["quant"] == "any" and any(hits)) or (w["quant"] == "all" and hits and all(hits)):
-            return r["family"]
-    return None
 
 
 # ---- files --------------------------------------------------------------------------------------
@@ -182,3 +90,86 @@ def read_scene(path) -> dict:
         raise SceneFormatError(f"{p}: not a tpadsl scene file")
     validate(data, source=str(p))
     return data
+
+
+def as_scene(scene, *, source: str = "<scene>") -> Scene:
+    """``scene`` as a :class:`Scene` (a scene dict is validated and typed)."""
+    return scene if isinstance(scene, Scene) else Scene.from_json(scene, source=source)
+
+
+def scene_dict(scene) -> dict:
+    """``scene`` as the dict of its file: for code that has not moved to :class:`Scene` yet."""
+    return scene.to_json() if isinstance(scene, Scene) else scene
+
+
+def render_output(scene) -> dict:
+    """The render settings a scene's ``Render.Output`` features ask for (``views``,
+    ``resolution`` [px], ``samples``, ``engine``), those present only; ``scene`` is a
+    :class:`Scene` or a scene dict."""
+    if not isinstance(scene, Scene):
+        scene = Scene.from_json(scene)
+    return scene.render.output()
+
+
+# ---- the typed scene ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Scene:
+    """One sampled scene (see :func:`tpadsl.scene.Scene.from_file`). Every consumer reads this."""
+
+    provenance: Provenance
+    domain: Domain
+    simulator: str | None     # simulator family, e.g. "mpm", "ipc"
+    environment: Environment
+    render: RenderSettings
+    objects: tuple[SceneObject, ...]
+    dynamic: DynamicModel
+    reassigned: tuple[Relabel, ...]
+    tree: Node
+    _by_id: Mapping[str, SceneObject] = field(default_factory=dict, repr=False, compare=False)
+
+    def object(self, object_id: str) -> SceneObject:
+        """The object with id ``object_id`` (KeyError if none)."""
+        return self._by_id[object_id]
+
+    def node(self, node_id: str) -> Node | None:
+        return next((n for n in self.tree.walk() if n.id == node_id), None)
+
+    def role(self, name: str) -> SceneObject:
+        """The object playing role ``name`` of the dynamic model."""
+        return self._by_id[self.dynamic.roles[name]]
+
+    @property
+    def targets(self) -> tuple[SceneObject, ...]:
+        return tuple(o for o in self.objects if o.pool == "target")
+
+    @property
+    def colliders(self) -> tuple[SceneObject, ...]:
+        """Objects that do not move under the simulation: static or from the collision pool."""
+        return tuple(o for o in self.objects if o.static or o.pool == "collision")
+
+    def feature_keys(self) -> set[str]:
+        """Every "Attribute.feature" any node of the scene has."""
+        return {k for n in self.tree.walk() for k, _ in n.features()}
+
+    # -- JSON at the edge --
+    @classmethod
+    def from_file(cls, path) -> Scene:
+        """Read, validate and type a scene file."""
+        from .jsonfile import read_json
+        p = Path(path)
+        return cls.from_json(read_json(p, what="scene file"), source=str(p))
+
+    @classmethod
+    def from_json(cls, data, *, source: str = "<scene>") -> Scene:
+        """Validate a scene dict (schema, then ids, references and values) and type it; raises
+        :class:`~tpadsl.errors.SceneFormatError` naming ``source`` and the bad field."""
+        if not isinstance(data, dict) or data.get("format") != SCENE_FORMAT:
+            raise SceneFormatError(f"{source}: not a tpadsl scene file (format {SCENE_FORMAT!r})")
+        validate(data, source=source)
+        return scene_from_json(cls, data, source)
+
+    def to_json(self) -> dict:
+        """The scene file's dict (what :func:`dumps` writes)."""
+        return scene_to_json(self)
