@@ -27,8 +27,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("/tmp/ipc_scenes"))
     args = ap.parse_args(argv)
     from tpadsl.backends import SimulationFailed, load_backend
-    from tpadsl.compile import compile_file
-    from tpadsl.sample import Sampler
+    from tpadsl.compiler import compile_file
+    from tpadsl.sampler import Sampler
 
     sampler = Sampler(compile_file("grammar/tpa_net.tpa"))
     sim = load_backend("warp-ipc", duration=args.duration, progress=False)

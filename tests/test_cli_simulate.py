@@ -30,6 +30,8 @@ def test_simulate_writes_a_result_and_refuses_to_overwrite(tmp_path, capsys):
 def test_simulate_reports_a_family_with_no_backend(tmp_path, capsys):
     prog = compile_file(ROOT / "grammar" / "tpa_net.tpa")
     sample_many(prog, source=None, seed=0, start=0, count=20, output=tmp_path)
-    scene = next(p for p in sorted(tmp_path.glob("scene_*.json")) if '"simulator":"ipc"' in p.read_text())
+    src = next(p for p in sorted(tmp_path.glob("scene_*.json")) if '"simulator":"ipc"' in p.read_text())
+    scene = tmp_path / "scene_fem.json"     # a family no installed backend simulates
+    scene.write_text(src.read_text().replace('"simulator":"ipc"', '"simulator":"fem"'))
     assert main(["simulate", str(scene)]) == 1
-    assert "ipc" in capsys.readouterr().err
+    assert "fem" in capsys.readouterr().err

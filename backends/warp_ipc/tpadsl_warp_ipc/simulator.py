@@ -9,11 +9,11 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import ClassVar
 
 import numpy as np
 
-from tpadsl.backends import BackendError, SimulationFailed, Simulator
+from tpadsl.backends import BackendError, FeatureUse, SimulationFailed, Simulator
 
 from . import __version__
 
@@ -34,6 +34,19 @@ class SimulatorWarpIpc(Simulator):
     family: ClassVar[str] = "ipc"
     capabilities: ClassVar[frozenset[str]] = frozenset({"ipc", "cpu", "elastic", "rigid"})
     requires: ClassVar[tuple[str, ...]] = ("scipy",)
+    features: ClassVar[tuple[FeatureUse, ...]] = (   # what scene.read_scene reads
+        FeatureUse(on="object", keys=("bind:position",), needed=True, why="centre [m]"),
+        FeatureUse(on="object", keys=("bind:size",), needed=True, why="extent [m]"),
+        FeatureUse(on="target", keys=("bind:material", "Physics.material"), needed=True,
+                   why="elastic (Neo-Hookean tets) or rigid (affine body)"),
+        FeatureUse(on="object", keys=("Shape.shape",), why="the mesh of tpadsl.assets"),
+        *(FeatureUse(on="target", keys=(f"Physics.{k}",), why="the material's")
+          for k in ("youngs_modulus", "poisson_ratio", "density")),
+        FeatureUse(on="object", keys=("Physics.friction",), why="contact friction factor"),
+        *(FeatureUse(on="environment", keys=(k,)) for k in (
+            "Boundary.boundary", "Boundary.condition", "Boundary.friction", "ExternalForce.force_value",
+            "Temporal.total_frames", "Temporal.fps")),
+    )
 
     def __init__(self, *, dhat_rel: float = 1e-3, substeps: int = 1, duration: float | None = None,
                  tol: float = 1e-3, max_newton: int = 200, eps_v: float = 1e-3,
@@ -50,7 +63,7 @@ class SimulatorWarpIpc(Simulator):
         self.tol, self.max_newton, self.eps_v, self.progress = tol, max_newton, eps_v, progress
         self.geometry = geometry
 
-    def build(self, scene: Mapping[str, Any]):
+    def build(self, scene):
         """(setup, solver, dhat [m]) of a scene."""
         from .scene import read_scene
         from .solver import IpcSolver, Options
@@ -65,10 +78,14 @@ class SimulatorWarpIpc(Simulator):
                            dhat=dhat, walls=setup.walls, scale=setup.diagonal, options=opt)
         return setup, solver, dhat
 
-    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str):
+    def run(self, scene, *, out_dir: Path, device: str):
+        """Simulate a :class:`~tpadsl.scene.Scene` (or scene dict) into ``<out_dir>/sim``."""
+        from tpadsl.scene import as_scene
+
         from .solver import StepFailure
 
         self.check_device(device)
+        scene = as_scene(scene)
         label = scene_label(scene)
         start = time.perf_counter()
         setup, solver, dhat = self.build(scene)
@@ -116,8 +133,10 @@ class SimulatorWarpIpc(Simulator):
 
 
 def scene_label(scene) -> str:
-    idx = scene.get("index")
-    return f"scene_{int(idx):06d}" if isinstance(idx, int) else str(scene.get("id", "scene"))
+    """``scene_NNNNNN`` from the scene's provenance index."""
+    from tpadsl.scene import scene_filename
+
+    return scene_filename(int(scene.provenance.index)).removesuffix(".json")
 
 
 def clear_walls(setup, gap: float) -> None:
