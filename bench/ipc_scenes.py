@@ -11,6 +11,7 @@ printed with their reason and counted (exit code 1 if any).
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -42,9 +43,12 @@ def main(argv=None) -> int:
             continue
         done += 1
         kinds = ",".join(f"{o['binds'].get('material', 'static')}" for o in scene["objects"])
+        out = args.out / f"scene_{index - 1:06d}"
+        if (out / "sim").exists():
+            shutil.rmtree(out / "sim")
         t0 = time.perf_counter()
         try:
-            res = sim.run(scene, out_dir=args.out / f"scene_{index - 1:06d}", device="cpu")
+            res = sim.run(scene, out_dir=out, device="cpu")
         except SimulationFailed as exc:
             failed += 1
             print(f"scene {index - 1:6d} [{kinds}] FAILED after {time.perf_counter() - t0:.1f} s: {exc}")

@@ -66,7 +66,9 @@ def pair_energy(x4, is_ee, eps_x, g, *, derivatives=True):
         b, _, _ = barrier(f, g)
         e = b
         if is_ee.any():
-            mx, _, _ = mollifier(_edge_cross(x4[is_ee])[0], eps_x[is_ee])
+            y = x4[is_ee]
+            n = np.cross(y[:, 1] - y[:, 0], y[:, 3] - y[:, 2])
+            mx, _, _ = mollifier((n * n).sum(1), eps_x[is_ee])
             e[is_ee] *= mx
         return e, f
     grad = np.zeros((n, 12))
@@ -80,6 +82,10 @@ def pair_energy(x4, is_ee, eps_x, g, *, derivatives=True):
     hi = b2[:, None, None] * np.einsum("ni,nj->nij", gf, gf) + b1[:, None, None] * hf
     ei = b
     ee = is_ee[idx]
+    if ee.any():
+        y = x4[idx]
+        n = np.cross(y[:, 1] - y[:, 0], y[:, 3] - y[:, 2])
+        ee &= (n * n).sum(1) < eps_x[idx]          # the mollifier is 1 elsewhere
     if ee.any():
         x, gx, hx = _edge_cross(x4[idx[ee]])
         m, m1, m2 = mollifier(x, eps_x[idx[ee]])

@@ -46,13 +46,13 @@ def skew(c: np.ndarray) -> np.ndarray:
 def _cross_jac(u, v, U, V):
     """n = u x v, dn/dy (N, 3, k) for u = U y, v = V y."""
     n = np.cross(u, v)
-    jn = -np.einsum("nab,bk->nak", skew(v), U) + np.einsum("nab,bk->nak", skew(u), V)
+    jn = skew(u) @ V - skew(v) @ U
     return n, jn
 
 
 def _hess_dot_n(c, U, V):
     """Hessian of c . (u x v) for fixed c: -U^T [c]x V + V^T [c]x U, (N, k, k)."""
-    m = np.einsum("ai,nab,bj->nij", U, skew(c), V)
+    m = (U.T @ skew(c)) @ V
     return -(m + np.swapaxes(m, 1, 2))
 
 

@@ -49,7 +49,7 @@ class SimulatorWarpIpc(Simulator):
     )
 
     def __init__(self, *, dhat_rel: float = 1e-3, substeps: int = 1, duration: float | None = None,
-                 tol: float = 1e-3, max_newton: int = 200, eps_v: float = 1e-3,
+                 tol: float = 1e-3, max_newton: int = 200, eps_v: float = 3e-3,
                  progress: bool = True, geometry=None):
         if not (0 < dhat_rel < 0.1):
             raise BackendError(f"warp-ipc: dhat_rel must be in (0, 0.1), got {dhat_rel!r}")

@@ -38,7 +38,7 @@ class Options:
 
     tol: float = 1e-3
     max_newton: int = 200
-    eps_v: float = 1e-3
+    eps_v: float = 3e-3
     kappa_scale: float = 1e11
     adhesion: float = 1e4
 
@@ -77,7 +77,7 @@ class IpcSolver:
         self.abd_dofs = [(3 * a["nodes"][:, None] + np.arange(3)).ravel() for a in system.affine]
         # stop when the step's velocity change is below tol * scale, and well below the
         # friction smoothing velocity (else Newton stops inside the smoothed stick zone)
-        self.tol = min(self.opt.tol * self.scale, 0.1 * self.opt.eps_v)
+        self.tol = min(self.opt.tol * self.scale, 0.2 * self.opt.eps_v)
 
     # ---- energy pieces ----
     def _x(self, q):
