@@ -196,7 +196,7 @@ class IpcSolver:
         xt = self._x(qt)
         st = {"qt": qtilde, "cs": C.candidates(s, xt, xt, self.dhat), "fr": None, "adh": None}
         self._lag(xt, st)
-        q = qt.copy()
+        q = self._predict(qt, qtilde, st)
         dmin = np.inf
         for it in range(1, self.opt.max_newton + 1):
             g, H, dmin = self.derivatives(q, st)
@@ -226,6 +226,16 @@ class IpcSolver:
             md = min(md, float(self.walls.distances(x[self.dyn]).min()))
         return StepStats(newton=it, min_distance=md, kappa=self.kappa,
                          wall_force=self.wall_force(x))
+
+    def _predict(self, qt, qtilde, st):
+        """Start Newton from the inertial prediction qtilde, as far towards it as CCD allows
+        (the prediction of a flying object is already near the answer)."""
+        x = self._x(qt)
+        dx = self._x(qtilde) - x
+        cs = C.candidates(self.s, x, x + dx, self.dhat)
+        alpha = self._no_inversion(qt, qtilde - qt, C.ccd_step(cs, x, dx, self.walls, self.dyn))
+        st["cs"] = cs
+        return qt + alpha * (qtilde - qt)
 
     def _line_search(self, q, p, dx, st, it):
         x = self._x(q)
