@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ipc_setups import AFFINE, DHAT, ELASTIC, G, IpctkChecker, block, floor, solver
+from tpadsl_warp_ipc.solver import Options
 
 pytest.importorskip("ipctk")
 
@@ -49,7 +50,8 @@ def _slide(mu, steps=50, dt=1 / 50):
 
 def test_slope_tan_half_sticks_at_mu_half_and_slides_at_mu_04():
     a_stick, v_stick = _slide(0.5)
-    assert abs(a_stick) < 0.01 and abs(v_stick) < 5e-3    # creeps at most at a few eps_v
+    # at tan(theta) = mu exactly, smoothed friction creeps at about eps_v (no acceleration)
+    assert abs(a_stick) < 0.01 and abs(v_stick) < 2 * Options().eps_v
     a_slide, _ = _slide(0.4)
     expected = G * (np.sin(np.arctan(0.5)) - 0.4 * np.cos(np.arctan(0.5)))   # 0.877 m/s^2
     assert a_slide == pytest.approx(expected, rel=0.05)
