@@ -85,74 +85,85 @@ def _edges(faces: np.ndarray) -> np.ndarray:
     return np.unique(e, axis=0)
 
 
+def _add_elastic(acc, b: Body, nn: int, surf, sidx) -> int:
+    binv, vol, g = rest_data(b.vertices, b.tets)
+    mu, lam = lame(b.youngs, b.poisson)
+    m = np.zeros(len(b.vertices))
+    np.add.at(m, b.tets.ravel(), np.repeat(b.density * vol / 4, 4))
+    nodes = nn + np.arange(len(m))
+    for key, val in (("tets", b.tets + nn), ("binv", binv), ("vol", vol), ("g", g),
+                     ("mu", np.full(len(vol), mu)), ("lam", np.full(len(vol), lam)),
+                     ("q", b.vertices), ("v", np.tile(b.velocity, (len(m), 1))), ("nm", m),
+                     ("gforce", m[:, None] * acc["grav"]), ("mr", nodes), ("mc", nodes), ("mv", m),
+                     ("jr", sidx), ("jc", nn + surf), ("jv", np.ones(len(surf))),
+                     ("xc", np.zeros((len(surf), 3))), ("el", nodes),
+                     ("fixed", np.zeros(len(m), bool) if b.pinned is None else np.asarray(b.pinned, bool))):
+        acc[key].append(val)
+    return len(m)
+
+
+def _add_affine(acc, b: Body, bi: int, nn: int, surf, sidx) -> int:
+    mass, com, s2, vol = abd.mass_properties(b.vertices, b.tets, b.density)
+    w = abd.weights(b.vertices[surf] - com)
+    m4 = np.zeros((4, 4))
+    m4[0, 0], m4[1:, 1:] = mass, s2
+    nodes = nn + np.arange(4)
+    r, c = np.meshgrid(nodes, nodes, indexing="ij")
+    for key, val in (("q", np.vstack([com, np.eye(3)])), ("v", np.vstack([b.velocity, np.zeros((3, 3))])),
+                     ("nm", np.array([mass, s2[0, 0], s2[1, 1], s2[2, 2]])),
+                     ("gforce", np.vstack([mass * acc["grav"], np.zeros((3, 3))])),
+                     ("mr", r.ravel()), ("mc", c.ravel()), ("mv", m4.ravel()),
+                     ("jr", np.repeat(sidx, 4)), ("jc", np.tile(nodes, len(surf))), ("jv", w.ravel()),
+                     ("xc", np.zeros((len(surf), 3))), ("fixed", np.zeros(4, bool))):
+        acc[key].append(val)
+    acc["affine"].append(dict(nodes=nodes, kappa_v=b.youngs * vol, mass=mass, body=bi))
+    return 4
+
+
 def build_system(bodies: list[Body], *, gravity) -> System:
     """Lay out nodes, masses and the contact surface of ``bodies``; ``gravity`` [m/s^2]."""
-    q, v, nm, rows, cols, vals = [], [], [], [], [], []
-    mrows, mcols, mvals = [], [], []
-    jr, jc, jv, xc, sbody, faces, rest = [], [], [], [], [], [], []
-    tets, mus, lams, binvs, vols, gs, affine, body_surface, el_nodes = [], [], [], [], [], [], [], [], []
-    fixed = []
-    grav = np.asarray(gravity, float)
-    gforce = []
+    keys = ("q v nm gforce mr mc mv jr jc jv xc sbody faces rest tets binv vol g mu lam affine "
+            "surface el fixed").split()
+    acc = {k: [] for k in keys}
+    acc["grav"] = np.asarray(gravity, float)
     nn = ns = 0
     for bi, b in enumerate(bodies):
         surf = np.unique(b.faces)
         loc = np.full(len(b.vertices), -1)
         loc[surf] = np.arange(len(surf))
         sidx = ns + np.arange(len(surf))
-        faces.append(loc[b.faces] + ns)
-        body_surface.append((sidx, loc[b.faces].astype(np.int32)))
-        sbody.append(np.full(len(surf), bi))
-        rest.append(b.vertices[surf])
+        acc["faces"].append(loc[b.faces] + ns)
+        acc["surface"].append((sidx, loc[b.faces].astype(np.int32)))
+        acc["sbody"].append(np.full(len(surf), bi))
+        acc["rest"].append(b.vertices[surf])
         if b.kind == ELASTIC:
-            binv, vol, g = rest_data(b.vertices, b.tets)
-            mu, lam = lame(b.youngs, b.poisson)
-            m = np.zeros(len(b.vertices))
-            np.add.at(m, b.tets.ravel(), np.repeat(b.density * vol / 4, 4))
-            tets.append(b.tets + nn); binvs.append(binv); vols.append(vol); gs.append(g)
-            mus.append(np.full(len(vol), mu)); lams.append(np.full(len(vol), lam))
-            q.append(b.vertices); v.append(np.tile(b.velocity, (len(b.vertices), 1)))
-            nm.append(m); gforce.append(m[:, None] * grav)
-            mrows.append(nn + np.arange(len(m))); mcols.append(nn + np.arange(len(m))); mvals.append(m)
-            jr.append(sidx); jc.append(nn + surf); jv.append(np.ones(len(surf)))
-            xc.append(np.zeros((len(surf), 3)))
-            el_nodes.append(nn + np.arange(len(m)))
-            fixed.append(np.zeros(len(m), bool) if b.pinned is None else np.asarray(b.pinned, bool))
-            nn += len(b.vertices)
+            nn += _add_elastic(acc, b, nn, surf, sidx)
         elif b.kind == AFFINE:
-            mass, com, s2, vol = abd.mass_properties(b.vertices, b.tets, b.density)
-            xbar = b.vertices[surf] - com
-            w = abd.weights(xbar)
-            m4 = np.zeros((4, 4))
-            m4[0, 0], m4[1:, 1:] = mass, s2
-            nodes = nn + np.arange(4)
-            q.append(np.vstack([com, np.eye(3).T])); v.append(np.vstack([b.velocity, np.zeros((3, 3))]))
-            nm.append(np.array([mass, s2[0, 0], s2[1, 1], s2[2, 2]]))
-            gforce.append(np.vstack([mass * grav, np.zeros((3, 3))]))
-            r, c = np.meshgrid(nodes, nodes, indexing="ij")
-            mrows.append(r.ravel()); mcols.append(c.ravel()); mvals.append(m4.ravel())
-            jr.append(np.repeat(sidx, 4)); jc.append(np.tile(nodes, len(surf))); jv.append(w.ravel())
-            xc.append(np.zeros((len(surf), 3)))
-            affine.append(dict(nodes=nodes, kappa_v=b.youngs * vol, mass=mass, body=bi))
-            fixed.append(np.zeros(4, bool))
-            nn += 4
+            nn += _add_affine(acc, b, bi, nn, surf, sidx)
         else:
-            xc.append(b.vertices[surf])
+            acc["xc"].append(b.vertices[surf])
         ns += len(surf)
-    mrow, mcol, mval = (np.concatenate(a) if a else np.zeros(0) for a in (mrows, mcols, mvals))
-    m3 = sp.coo_matrix((np.repeat(mval, 3), (3 * np.repeat(mrow, 3) + np.tile(np.arange(3), len(mrow)),
-                                             3 * np.repeat(mcol, 3) + np.tile(np.arange(3), len(mrow)))),
+    return _assemble(acc, bodies, nn, ns)
+
+
+def _assemble(acc, bodies, nn, ns) -> System:
+    def cat(k, shape):
+        return np.concatenate(acc[k]) if acc[k] else np.zeros(shape)
+
+    mrow, mcol, mval = cat("mr", (0,)), cat("mc", (0,)), cat("mv", (0,))
+    ax = np.tile(np.arange(3), len(mrow))
+    m3 = sp.coo_matrix((np.repeat(mval, 3), (3 * np.repeat(mrow, 3) + ax, 3 * np.repeat(mcol, 3) + ax)),
                        shape=(3 * nn, 3 * nn)).tocsr()
-    J = sp.coo_matrix((np.concatenate(jv), (np.concatenate(jr), np.concatenate(jc))),
-                      shape=(ns, nn)).tocsr() if jv else sp.csr_matrix((ns, nn))
-    allf = np.concatenate(faces).astype(np.int64)
-    cat = lambda a, shape: np.concatenate(a) if a else np.zeros(shape)   # noqa: E731
+    J = sp.coo_matrix((cat("jv", (0,)), (cat("jr", (0,)).astype(np.int64), cat("jc", (0,)).astype(np.int64))),
+                      shape=(ns, nn)).tocsr()
+    allf = np.concatenate(acc["faces"]).astype(np.int64)
     return System(
-        bodies=bodies, q0=cat(q, (0, 3)), v0=cat(v, (0, 3)), mass=m3, node_mass=cat(nm, (0,)),
-        gravity_force=cat(gforce, (0, 3)), J=J, x_const=cat(xc, (0, 3)),
-        surf_body=cat(sbody, (0,)).astype(np.int64), faces=allf, edges=_edges(allf),
-        rest_x=cat(rest, (0, 3)), tets=cat(tets, (0, 4)).astype(np.int64),
-        tet_binv=cat(binvs, (0, 3, 3)), tet_vol=cat(vols, (0,)), tet_g=cat(gs, (0, 4, 3)),
-        tet_mu=cat(mus, (0,)), tet_lam=cat(lams, (0,)), affine=affine, body_surface=body_surface,
-        body_kind=np.array([b.kind for b in bodies]), body_friction=np.array([b.friction for b in bodies]),
-        elastic_nodes=cat(el_nodes, (0,)).astype(np.int64), fixed=cat(fixed, (0,)).astype(bool))
+        bodies=bodies, q0=cat("q", (0, 3)), v0=cat("v", (0, 3)), mass=m3, node_mass=cat("nm", (0,)),
+        gravity_force=cat("gforce", (0, 3)), J=J, x_const=cat("xc", (0, 3)),
+        surf_body=cat("sbody", (0,)).astype(np.int64), faces=allf, edges=_edges(allf),
+        rest_x=cat("rest", (0, 3)), tets=cat("tets", (0, 4)).astype(np.int64),
+        tet_binv=cat("binv", (0, 3, 3)), tet_vol=cat("vol", (0,)), tet_g=cat("g", (0, 4, 3)),
+        tet_mu=cat("mu", (0,)), tet_lam=cat("lam", (0,)), affine=acc["affine"],
+        body_surface=acc["surface"], body_kind=np.array([b.kind for b in bodies]),
+        body_friction=np.array([b.friction for b in bodies]),
+        elastic_nodes=cat("el", (0,)).astype(np.int64), fixed=cat("fixed", (0,)).astype(bool))
