@@ -116,6 +116,8 @@ class Captioner:
         out, seen = [], set()
         for _ in range(n * self.config.attempts_per_caption):
             t = realiser.sample(rng)
+            if t is None:           # this draw could not single out an object: draw again
+                continue
             text, spans = render(t.pieces)
             if text not in seen:
                 seen.add(text)

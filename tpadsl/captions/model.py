@@ -30,14 +30,23 @@ class Word:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class NounPhrase:
-    """An object: its noun and its descriptors (adjectives may go before the noun or in a clause;
-    complements only in the clause)."""
+    """An object: its noun and its descriptors. Adjectives may go before the noun (in lexicon
+    order) or in a "that is" clause; complements only in the clause; ``withs`` are noun phrases
+    said after "with" ("a ball with an even surface") or "has" in a clause."""
 
     object: str
     noun: Word
     adjectives: tuple[Word, ...]
     complements: tuple[Word, ...]
     adverbs: tuple[Word, ...]
+    withs: tuple[Word, ...] = ()
+
+    def descriptor_words(self) -> frozenset:
+        """Every word or phrase that is true of this object as a descriptor (any of its labels' words)."""
+        return frozenset(x for w in self.adjectives + self.complements + self.withs for x in w.words)
+
+    def noun_words(self) -> frozenset:
+        return frozenset(self.noun.words)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -53,6 +62,7 @@ class SceneModel:
     prepositions: tuple[Word, ...]
     bystanders: tuple[str, ...]
     notes: tuple[str, ...] = field(default=())
+    senses: dict = field(default_factory=dict)    # word -> WordNet synset named by the lexicon ("" = none)
 
 
 class Lexicon:
@@ -66,10 +76,16 @@ class Lexicon:
         self.relations = {k: tuple(v) for k, v in (lex.get("relations") or {}).items()}
         self.meshes = {k: tuple(v) for k, v in (lex.get("meshes") or {}).items()}
         self.silent = {(s["node"], s["feature"]) for s in lex.get("silent", [])}
-        self._by_node: dict[str, dict[str, dict]] = {}
+        self.senses = {k: (v or "") for k, v in (lex.get("senses") or {}).items()}
+        self._by_node: dict[str, dict[str, list]] = {}
         for f in self.features:
-            self._by_node.setdefault(f["node"], {})[f["feature"]] = f
+            self._by_node.setdefault(f["node"], {}).setdefault(f["feature"], []).append(f)
         self._chain_cache: dict[str, list[str]] = {}
+        # adjectives before a noun follow the order their features are declared in the lexicon
+        self._order = {}
+        for f in self.features:
+            if f["kind"] == "adjective":
+                self._order.setdefault(f["feature"], len(self._order))
 
     # ---- lookup ---------------------------------------------------------------------------------
     def _chain(self, symbol: str) -> list[str]:
@@ -86,15 +102,21 @@ class Lexicon:
             self._chain_cache[symbol] = chain
         return self._chain_cache[symbol]
 
-    def entry(self, symbol: str, feature: str) -> dict | None:
-        """The lexicon entry for a feature of a node (or of an ancestor), or None."""
+    def entries(self, symbol: str, feature: str) -> list:
+        """The lexicon entries (one per kind: a feature may have adjectives for some labels and
+        "with" phrases for others) of a feature of a node or of its nearest ancestor that has any."""
         for s in self._chain(symbol):
             e = self._by_node.get(s, {}).get(feature)
-            if e is not None:
+            if e:
                 return e
             if (s, feature) in self.silent:
-                return None
-        return None
+                return []
+        return []
+
+    def entry(self, symbol: str, feature: str) -> dict | None:
+        """The first lexicon entry of a feature (see :meth:`entries`), or None."""
+        es = self.entries(symbol, feature)
+        return es[0] if es else None
 
     def model_roles(self, model: str) -> list[str]:
         """The roles a dynamic model declares itself (the first is the subject); relation blocks
@@ -150,26 +172,25 @@ class Lexicon:
         bystanders = tuple(o for o in objects if o not in in_roles)
         return SceneModel(objects=objects, verb=verb, subject=subject, objects_of_verb=objs, relation=relation,
                           relation_objects=rel_objs, prepositions=tuple(preps), bystanders=bystanders,
-                          notes=tuple(notes))
+                          notes=tuple(notes), senses=self.senses)
 
     def _words_of(self, node: dict):
         for attr, feats in node.get("attributes", {}).items():
             for name, fv in feats.items():
                 key = f"{attr}.{name}"
-                e = self.entry(node["symbol"], key)
-                if e is None:
-                    continue
                 label = fv.get("label")
-                words = e["words"].get(label)
-                ref = {"object": node["id"], "feature": key, "label": label}
-                if not words and e["kind"] == "noun" and isinstance(fv.get("value"), str):
-                    words = self.meshes.get(fv["value"])
-                    ref["mesh"] = fv["value"]
-                if words:
-                    yield Word(kind=e["kind"], words=tuple(words), ref=ref)
+                for e in self.entries(node["symbol"], key):
+                    words = e["words"].get(label)
+                    ref = {"object": node["id"], "feature": key, "label": label}
+                    if not words and e["kind"] == "noun" and isinstance(fv.get("value"), str):
+                        words = self.meshes.get(fv["value"])
+                        ref["mesh"] = fv["value"]
+                    if words:
+                        yield Word(kind=e["kind"], words=tuple(words), ref=ref)
+                        break       # a label has the words of one kind
 
     def _noun_phrase(self, node: dict, notes: list) -> NounPhrase:
-        noun, adjs, comps, advs = None, [], [], []
+        noun, adjs, comps, advs, withs = None, [], [], [], []
         for w in self._words_of(node):
             if w.kind == "noun":
                 noun = noun or w
@@ -177,13 +198,16 @@ class Lexicon:
                 adjs.append(w)
             elif w.kind == "complement":
                 comps.append(w)
-            elif w.kind == "adverb":
+            elif w.kind in ("adverb", "direction"):
                 advs.append(w)
+            elif w.kind == "with":
+                withs.append(w)
         if noun is None:
             notes.append(f"{node['id']}: no noun in the lexicon for its shape: called 'object'")
             noun = Word(kind="noun", words=("object",), ref={"object": node["id"], "feature": None, "label": None})
+        adjs.sort(key=lambda w: self._order.get(w.ref["feature"], 0))     # English order: the lexicon's
         return NounPhrase(object=node["id"], noun=noun, adjectives=tuple(adjs), complements=tuple(comps),
-                          adverbs=tuple(advs))
+                          adverbs=tuple(advs), withs=tuple(withs))
 
 
 def _walk(node: dict):

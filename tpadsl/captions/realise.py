@@ -1,187 +1,56 @@
 """Random sentences from a scene's language model (paper §3.7), with grounding.
 
-A sentence is first given a structure (SVOP, SVO, SV, SVP, passive OVS, fronted preposition...),
-a tense and, per noun phrase, two non-overlapping descriptor sets (adjectives before the noun, the
-rest in a "that is ..." clause; complements only in the clause). The result is a :class:`Template`:
-a list of :class:`Piece` (words with the object/feature, dynamic model or relation they express)
-that :func:`render` joins into text and character spans. Articles are resolved at render time, so
-a synonym that starts with a vowel still gets "an". Inflection is lemminflect's, articles, plurals
-and numbers inflect's.
+A sentence gets a voice (active, or passive when the model has an object: OVS), a tense, an
+environment-phrase position, adverbs and, per noun phrase, descriptors (:mod:`.refer`, which makes
+every phrase single out its object). Word-order rules a native speaker follows:
+
+- **Adverbs by type.** A one-word "-ly" manner adverb (lexicon kind ``adverb``) may stand before
+  the main verb ("has slowly slid", "is quickly pushed"); flat adverbs ("fast"), directions
+  (lexicon kind ``direction``: "upwards", "horizontally", "to the right") only after the verb and
+  its object, manner before direction. Two adverbs after the verb are joined with "and" ("fast and
+  horizontally", "slowly and upwards") unless the second is a phrase ("fast to the right").
+- **Attachment.** Environment phrases belong to the whole clause: they open it (followed by a
+  comma) or close it. A noun phrase takes a relative clause ("that is green") only when nothing of
+  its clause follows it, so no adverb, verb or environment phrase can be read as part of the
+  relative clause; a grammatical subject may take a "with" phrase ("a ball with a rough surface
+  slides").
+- **Articles.** An object is introduced with "a"/"an" (or a number: "two cubes"); "the" only
+  names an object already introduced (a follow-up sub-sentence: ", and the cube is on the ground").
+- **Metadata.** ``structure`` lists the clause's components in the order they are said.
+
+Bystanders sharing a position are joined as sub-sentences with "and"/"while".
 """
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from .model import NounPhrase, SceneModel, Word
+from .model import SceneModel
+from .refer import Referrer, be, join, pick_word, subset, weighted, word_piece
+from .surface import Piece, Template, indefinite_article, inflect_word, render  # noqa: F401 (re-exported)
 
 TENSES = ("present_simple", "past_simple", "present_progressive", "past_progressive", "present_perfect",
           "future_simple")
-STRUCTURES = ("SVOP", "SVO", "SV", "SVP", "PSVO", "OVS", "OVSP")
-_STRUCT_W = {"SVOP": 3, "SVO": 2, "SV": 1, "SVP": 1, "PSVO": 1, "OVS": 1.5, "OVSP": 1.5}
-_PRE_SIZES = (0.3, 0.45, 0.25)          # adjectives before the noun: 0, 1, 2
-_POST_SIZES = (0.55, 0.3, 0.15)         # descriptors in the clause: 0, 1, 2
 _ADV_SIZES = (0.3, 0.45, 0.25)          # adverbs of the verb: 0, 1, 2
-_PREP_SIZES = (0.35, 0.45, 0.2)         # global prepositions: 0, 1, 2
+_PREP_SIZES = (0.45, 0.2)               # global prepositions when said: 1, 2
+P_PASSIVE = 0.35                        # OVS when the model has an object
+P_PREPOSITION = 0.75                    # the clause has environment phrases
+P_FRONT = 0.25                          # ... that open it
+P_MID_ADVERB = 0.35                     # a "-ly" adverb before the main verb
+P_RELATION = 0.8                        # a model without an object says its relation phrase
+P_FOLLOW_UP = 0.3                       # ", and the cube is on the ground"
+
+_ACTIVE = {"present_simple": ((), "VBZ"), "past_simple": ((), "VBD"), "present_progressive": (("be",), "VBG"),
+           "past_progressive": (("be",), "VBG"), "present_perfect": (("have",), "VBN"), "future_simple": (("will",), "VB")}
+_PASSIVE = {"present_simple": ("be",), "past_simple": ("be",), "present_progressive": ("be", "being"),
+            "past_progressive": ("be", "being"), "present_perfect": ("have", "been"), "future_simple": ("will", "BE")}
 
 
-@dataclass(slots=True, kw_only=True)
-class Piece:
-    """A word or phrase of a caption. ``lemma``/``pos``/``form`` let synonyms re-inflect it."""
-
-    text: str
-    ref: dict | None = None         # what it expresses (grounding); None for function words
-    kind: str | None = None         # noun | adjective | adverb | complement | preposition | verb | relation
-    lemma: str | None = None
-    pos: str | None = None          # WordNet POS: n v a r
-    form: str | None = None         # Penn tag used to inflect (NN NNS VB VBZ VBD VBG VBN)
-    article: str | None = None      # "indef" | "def": resolved against the next word when rendered
-    mention: tuple = ()             # object ids whose noun phrase this piece belongs to
-    punct: bool = False
-
-
-@dataclass(slots=True, kw_only=True)
-class Template:
-    """A sampled sentence before rendering."""
-
-    pieces: list
-    structure: str
-    tense: str
-    voice: str
-    words: dict = field(default_factory=dict)   # chosen lexicon word per grounded feature
-
-
-# ---- inflection (lemminflect / inflect, loaded once) ---------------------------------------------
-_ENGINE = None
-
-
-def _inflect_engine():
-    global _ENGINE
-    if _ENGINE is None:
-        import inflect
-        _ENGINE = inflect.engine()
-    return _ENGINE
-
-
-@functools.lru_cache(maxsize=65536)
-def inflect_word(lemma: str, form: str | None) -> str:
-    """Inflect a (possibly multi-word) lemma: the head is the last word of a noun, the first of a verb."""
-    if not form or form in ("NN", "VB", "JJ", "RB"):
-        return lemma
-    from lemminflect import getInflection
-    parts = lemma.split(" ")
-    i = len(parts) - 1 if form.startswith("NN") else 0
-    got = getInflection(parts[i], tag=form)
-    if not got:
-        got = (_inflect_engine().plural_noun(parts[i]),) if form == "NNS" else (parts[i],)
-    parts[i] = got[0]
-    return " ".join(parts)
-
-
-def indefinite_article(phrase: str) -> str:
-    """'a' or 'an' for the phrase that follows (inflect's rules: "an hour", "a unicorn")."""
-    return _article_of_word(phrase.split(" ", 1)[0])
-
-
-@functools.lru_cache(maxsize=65536)
-def _article_of_word(word: str) -> str:
-    return _inflect_engine().a(word).split(" ", 1)[0]
-
-
-# ---- rendering ---------------------------------------------------------------------------------
-def render(pieces: list) -> tuple[str, list]:
-    """Join pieces into a capitalised sentence; return the text and its grounding spans."""
-    texts = []
-    for i, p in enumerate(pieces):
-        t = p.text
-        if p.article == "indef":
-            nxt = next((q.text for q in pieces[i + 1:] if q.text and not q.punct), "thing")
-            t = indefinite_article(nxt)
-        elif p.article == "def":
-            t = "the"
-        texts.append(t)
-    out, spans, starts = [], [], []
-    pos = 0
-    for p, t in zip(pieces, texts):
-        if out and not p.punct:
-            out.append(" ")
-            pos += 1
-        starts.append(pos)
-        out.append(t)
-        pos += len(t)
-    text = "".join(out)
-    if text:
-        text = text[0].upper() + text[1:]
-    mentions: dict[str, list[int]] = {}
-    for p, s, t in zip(pieces, starts, texts):
-        if p.ref is not None:
-            spans.append({"start": s, "end": s + len(t), "text": text[s:s + len(t)], "kind": p.kind, **p.ref})
-        for oid in p.mention:
-            m = mentions.setdefault(oid, [s, s + len(t)])
-            m[0], m[1] = min(m[0], s), max(m[1], s + len(t))
-    for oid, (s, e) in mentions.items():
-        spans.append({"start": s, "end": e, "text": text[s:e], "kind": "mention", "object": oid})
-    spans.sort(key=lambda d: (d["start"], -d["end"]))
-    return text, spans
-
-
-# ---- sampling ----------------------------------------------------------------------------------
-def _weighted(rng: np.random.Generator, weights) -> int:
-    """An index drawn with the given (unnormalised) weights; one uniform draw (numpy's
-    ``choice(p=...)`` costs ~30 us a call, which dominated template sampling)."""
-    u = rng.random() * sum(weights)
-    acc = 0.0
-    for i, w in enumerate(weights):
-        acc += w
-        if u < acc:
-            return i
-    return len(weights) - 1
-
-
-def _size(rng: np.random.Generator, probs, limit: int) -> int:
-    return _weighted(rng, probs[: limit + 1])
-
-
-def _subset(rng: np.random.Generator, n: int, k: int) -> list:
-    """k distinct indices of range(n), sorted."""
-    return sorted(int(i) for i in rng.permutation(n)[:k]) if k else []
-
-
-def _pick_word(rng: np.random.Generator, w: Word) -> str:
-    """A word of a label; the first (preferred) one twice as likely as each other."""
-    if len(w.words) == 1:
-        return w.words[0]
-    return w.words[_weighted(rng, (2.0,) + (1.0,) * (len(w.words) - 1))]
-
-
-def _join(items: list, conj: str | None = "and") -> list:
-    """Pieces lists joined as "x", "x and y", "x, y and z" (conj None: "x, y, z")."""
-    out: list = []
-    for i, it in enumerate(items):
-        if i and i == len(items) - 1 and conj:
-            out.append(Piece(text=conj))
-        elif i:
-            out.append(Piece(text=",", punct=True))
-        out.extend(it)
-    return out
-
-
-_POS = {"noun": "n", "verb": "v", "adjective": "a", "adverb": "r"}
-
-
-def _word_piece(rng, w: Word, *, form=None, mention=()) -> Piece:
-    word = _pick_word(rng, w)
-    pos = _POS.get(w.kind)
-    return Piece(text=inflect_word(word, form) if form else word, ref=dict(w.ref), kind=w.kind, lemma=word,
-                 pos=pos, form=form, mention=mention)
-
-
-def _be(tense: str, plural: bool) -> str:
-    past = tense.startswith("past")
-    return ("were" if plural else "was") if past else ("are" if plural else "is")
+def adverb_type(text: str) -> str:
+    """'ly' (a one-word -ly adverb: may precede the verb), 'phrase' or 'flat' (after the verb only)."""
+    if " " in text:
+        return "phrase"
+    return "ly" if text.endswith("ly") else "flat"
 
 
 class Realiser:
@@ -194,124 +63,144 @@ class Realiser:
     def __init__(self, sm: SceneModel, *, patient_verbs=frozenset()):
         self.sm = sm
         self.patient_verbs = patient_verbs
+        self.ref = Referrer(sm)
 
-    def noun_phrase(self, rng, oid: str, *, tense: str, clause: bool = True, definite=None,
-                    adj_conj: str | None = "and") -> list:
-        np_: NounPhrase = self.sm.objects[oid]
-        m = (oid,)
-        adjs = list(np_.adjectives)
-        order = rng.permutation(len(adjs)) if adjs else []
-        n_pre = _size(rng, _PRE_SIZES, len(adjs))
-        pre = sorted(order[:n_pre])                        # lexicon order before the noun
-        rest = [adjs[i] for i in sorted(order[n_pre:])] + list(np_.complements)
-        n_post = _size(rng, _POST_SIZES, len(rest)) if clause else 0
-        post_idx = _subset(rng, len(rest), n_post)
-        if definite is None:
-            definite = rng.random() < 0.3
-        out = [Piece(text="", article="def" if definite else "indef", mention=m)]
-        out += _join([[_word_piece(rng, adjs[i], mention=m)] for i in pre], adj_conj)
-        for p in out[1:]:
-            p.mention = m
-        out.append(_word_piece(rng, np_.noun, form="NN", mention=m))
-        if post_idx:
-            descr = [[_word_piece(rng, rest[i], mention=m)] for i in post_idx]
-            joined = _join(descr)
-            for p in joined:
-                p.mention = m
-            out += [Piece(text="that", mention=m), Piece(text=_be(tense, False), mention=m)] + joined
-        return out
-
-    def verb_group(self, rng, *, tense: str, passive: bool, plural: bool = False, adverb_first=None,
+    # ---- verb groups and adverbs ------------------------------------------------------------------
+    def verb_group(self, rng, *, tense: str, passive: bool, plural: bool = False, mid=None,
                    word: str | None = None) -> list:
+        """Auxiliaries, an optional "-ly" adverb before the main verb, and the verb."""
         v = self.sm.verb
+        word = word or pick_word(rng, v)
         if passive:
-            aux = {"present_simple": [_be(tense, plural)], "past_simple": [_be(tense, plural)],
-                   "present_progressive": [_be(tense, plural), "being"], "past_progressive": [_be(tense, plural), "being"],
-                   "present_perfect": ["have" if plural else "has", "been"], "future_simple": ["will", "be"]}[tense]
-            form = "VBN"
+            aux, form = list(_PASSIVE[tense]), "VBN"
         else:
-            aux, form = {"present_simple": ([], "VB" if plural else "VBZ"), "past_simple": ([], "VBD"),
-                         "present_progressive": ([_be(tense, plural)], "VBG"),
-                         "past_progressive": ([_be(tense, plural)], "VBG"),
-                         "present_perfect": (["have" if plural else "has"], "VBN"),
-                         "future_simple": (["will"], "VB")}[tense]
+            aux, form = list(_ACTIVE[tense][0]), _ACTIVE[tense][1]
+            if tense == "present_simple" and plural:
+                form = "VB"
+        aux = [("have" if plural else "has") if a == "have" else be(tense, plural) if a == "be" else a.lower()
+               for a in aux]      # "BE": the infinitive after "will"
         out = [Piece(text=a) for a in aux]
-        if adverb_first is not None:
-            out.append(adverb_first)
-        word = word or _pick_word(rng, v)
-        p = Piece(text=inflect_word(word, form), ref={**v.ref, "tense": tense, "voice": "passive" if passive else "active"},
-                  kind="verb", lemma=word, pos="v", form=form)
-        out.append(p)
+        if mid is not None:
+            out.append(mid)
+        out.append(Piece(text=inflect_word(word, form), ref={**v.ref, "tense": tense,
+                                                           "voice": "passive" if passive else "active"},
+                         kind="verb", lemma=word, pos="v", form=form, sense=self.sm.senses.get(word)))
         return out
 
-    def adverbs(self, rng) -> list:
+    def adverbs(self, rng) -> tuple:
+        """(adverb before the main verb or None, adverbs after the verb as pieces)."""
         if self.sm.subject is None:
-            return []
-        advs = list(self.sm.objects[self.sm.subject].adverbs)
-        n = _size(rng, _ADV_SIZES, len(advs))
-        idx = _subset(rng, len(advs), n)
-        return [_word_piece(rng, advs[i]) for i in idx]
+            return None, []
+        advs = sorted(self.sm.objects[self.sm.subject].adverbs, key=lambda w: w.kind == "direction")
+        idx = subset(rng, len(advs), weighted(rng, _ADV_SIZES[: len(advs) + 1]))
+        ps = [word_piece(self.sm, advs[i], pick_word(rng, advs[i])) for i in idx]
+        types = [adverb_type(p.text) for p in ps]
+        mid = None
+        lys = [i for i, (p, t) in enumerate(zip(ps, types)) if t == "ly" and p.kind == "adverb"]
+        if lys and (rng.random() < P_MID_ADVERB or types.count("ly") == 2):
+            mid = ps.pop(lys[0])
+        if len(ps) == 2 and adverb_type(ps[1].text) != "phrase":
+            ps.insert(1, Piece(text="and"))
+        return mid, ps
 
     def prepositions(self, rng) -> list:
         preps = list(self.sm.prepositions)
-        n = _size(rng, _PREP_SIZES, len(preps))
-        if n == 0 and preps:
-            n = 1
-        idx = _subset(rng, len(preps), n)
-        return _join([[_word_piece(rng, preps[i])] for i in idx])
+        n = 1 + weighted(rng, _PREP_SIZES[: len(preps)])
+        return join([[word_piece(self.sm, preps[i], pick_word(rng, preps[i]))] for i in subset(rng, len(preps), n)])
 
-    def structures(self) -> list:
-        sm = self.sm
-        if sm.verb is None:
-            return []
-        out = ["SVOP", "SVO", "SV", "SVP", "PSVO"]
-        if sm.objects_of_verb:
-            out = ["SVOP", "SVO", "PSVO", "OVS", "OVSP"]
-        if not sm.prepositions:
-            out = [s for s in out if "P" not in s] or ["SVO"]
-        return out
-
-    def sample(self, rng: np.random.Generator) -> Template:
-        """One random sentence template."""
+    # ---- sentences --------------------------------------------------------------------------------
+    def sample(self, rng: np.random.Generator) -> Template | None:
+        """One random sentence template, or None when this draw cannot single out every object
+        (the caller draws again)."""
         sm = self.sm
         tense = TENSES[int(rng.integers(len(TENSES)))]
-        structs = self.structures()
-        if not structs:
+        if sm.verb is None:
             return self._bystanders_only(rng, tense)
-        structure = structs[_weighted(rng, [_STRUCT_W[s] for s in structs])]
-        passive = structure.startswith("OVS")
-        word = _pick_word(rng, sm.verb)
+        passive = bool(sm.objects_of_verb) and rng.random() < P_PASSIVE
+        word = pick_word(rng, sm.verb)
         patient = not sm.objects_of_verb and word in self.patient_verbs
-        use_obj = "O" in structure
-        advs = self.adverbs(rng)
-        adverb_first = None
-        if advs and " " not in advs[0].text and advs[0].text.endswith("ly") and rng.random() < 0.3:
-            adverb_first = advs.pop(0)
-        subj = self.noun_phrase(rng, sm.subject, tense=tense)
-        objs = [self.noun_phrase(rng, o, tense=tense) for o in sm.objects_of_verb]
-        rel: list = []
-        if sm.relation is not None and sm.relation_objects and use_obj:
-            rel = [_word_piece(rng, sm.relation)] + _join(
-                [self.noun_phrase(rng, o, tense=tense) for o in sm.relation_objects])
+        rel_ids = list(sm.relation_objects) if sm.relation is not None else []
+        if rel_ids and not sm.objects_of_verb and rng.random() >= P_RELATION:
+            rel_ids = []
+        prep = self.prepositions(rng) if sm.prepositions and rng.random() < P_PREPOSITION else []
+        front = bool(prep) and rng.random() < P_FRONT
+        mid, final = self.adverbs(rng)
+        objs = list(sm.objects_of_verb)
+        # what follows each phrase decides whether it may take a post-modifier
+        end_p = bool(prep) and not front
+        np_no = iter(range(1, 100))
+        said: dict = {}
+
+        def phrase(oid, post):
+            words = self.ref.choose(rng, oid, post=post)
+            if words is None:
+                return None
+            said[oid] = words
+            return self.ref.pieces(oid, words, tense=tense, np_id=next(np_no))
+
+        def phrases(ids, last_post):
+            out = []
+            for k, o in enumerate(ids):
+                p = phrase(o, last_post and k == len(ids) - 1)
+                if p is None:
+                    return None
+                out.append(p)
+            return join(out)
+
+        letters = ["P"] if front else []
         if passive:
-            vg = self.verb_group(rng, tense=tense, passive=True, plural=len(objs) > 1, adverb_first=adverb_first,
-                                 word=word)
-            body = _join(objs) + vg + advs + [Piece(text="by")] + subj + rel
+            o_np = phrases(objs, "with" if mid is None else False)
+            vg = self.verb_group(rng, tense=tense, passive=True, plural=len(objs) > 1, mid=mid, word=word)
+            s_np = phrase(sm.subject, not rel_ids and not end_p)
+            r_np = phrases(rel_ids, not end_p) if rel_ids else []
+            if o_np is None or s_np is None or r_np is None:
+                return None
+            body = o_np + vg + final + [Piece(text="by")] + s_np
+            letters += ["O", "V", "S"] + (["O"] if rel_ids else [])
         else:
-            vg = self.verb_group(rng, tense=tense, passive=patient, adverb_first=adverb_first, word=word)
-            body = subj + vg + (_join(objs) if objs else []) + advs + rel
-        prep = self.prepositions(rng) if "P" in structure else []
-        if structure.startswith("P") and prep:
+            s_np = phrase(sm.subject, "with" if mid is None else False)
+            vg = self.verb_group(rng, tense=tense, passive=patient, mid=mid, word=word)
+            o_np = phrases(objs, not final and not rel_ids and not end_p) if objs else []
+            r_np = phrases(rel_ids, not end_p) if rel_ids else []
+            if s_np is None or o_np is None or r_np is None:
+                return None
+            body = s_np + vg + o_np + final
+            letters += ["S", "V"] + (["O"] if objs or rel_ids else [])
+        if rel_ids:
+            body += [word_piece(sm, sm.relation, pick_word(rng, sm.relation))] + r_np
+        if front:
             pieces = prep + [Piece(text=",", punct=True)] + body
         else:
             pieces = body + prep
-        pieces += self._bystanders(rng, tense)
+            letters += ["P"] if prep else []
+        pieces += self._follow_up(rng, said, tense, next(np_no))
+        pieces += self._bystanders(rng, tense, np_no)
         pieces.append(Piece(text=".", punct=True))
+        structure = "".join(x for i, x in enumerate(letters) if i == 0 or letters[i - 1] != x)
         return Template(pieces=pieces, structure=structure, tense=tense,
                         voice="passive" if passive or patient else "active")
 
-    # ---- sub-sentences for objects outside the dynamic model ----------------------------------
-    def _groups(self, rng, ids) -> list:
+    # ---- sub-sentences ----------------------------------------------------------------------------
+    def _follow_up(self, rng, said: dict, tense: str, np_id: int) -> list:
+        """", and the cube is on the ground": a position not yet said of an introduced object."""
+        if rng.random() >= P_FOLLOW_UP:
+            return []
+        cands = []
+        for oid, (noun, pre, after) in said.items():
+            told = {id(w) for w, _ in after}
+            cands += [(oid, c) for c in self.sm.objects[oid].complements if id(c) not in told]
+        if not cands:
+            return []
+        oid, comp = cands[int(rng.integers(len(cands)))]
+        noun, pre, _ = said[oid]
+        if self.ref.fitting(noun, list(pre.values()), exclude=(oid,)):
+            return []          # "the cube" must name the introduced cube alone
+        np_ = self.ref.pieces(oid, (noun, pre, []), tense=tense, np_id=np_id, definite=True)
+        verb = "will be" if tense == "future_simple" else be(tense, False)
+        return [Piece(text=",", punct=True), Piece(text="and")] + np_ + [
+            Piece(text=verb), word_piece(self.sm, comp, pick_word(rng, comp))]
+
+    def _groups(self, ids) -> list:
         groups: dict = {}
         for oid in ids:
             np_ = self.sm.objects[oid]
@@ -320,38 +209,44 @@ class Realiser:
                 groups.setdefault(c.ref["label"], (c, []))[1].append(oid)
         return list(groups.values())
 
-    def _bystanders(self, rng, tense: str) -> list:
+    def _bystanders(self, rng, tense: str, np_no) -> list:
         out: list = []
-        for comp, ids in self._groups(rng, self.sm.bystanders):
+        for comp, ids in self._groups(self.sm.bystanders):
             if rng.random() < 0.5:
                 continue
-            sub = self._group_clause(rng, comp, ids, tense)
-            out += [Piece(text=",", punct=True), Piece(text="while" if rng.random() < 0.3 else "and")] + sub
+            sub = self._group_clause(rng, comp, ids, tense, np_no)
+            if sub:
+                out += [Piece(text=",", punct=True), Piece(text="while" if rng.random() < 0.3 else "and")] + sub
         return out
 
-    def _group_clause(self, rng, comp: Word, ids: list, tense: str) -> list:
-        nouns = {self.sm.objects[o].noun.words[0] for o in ids}
-        if len(ids) > 1 and len(nouns) == 1 and rng.random() < 0.6:
-            word = next(iter(nouns))
-            m = tuple(ids)
-            w = self.sm.objects[ids[0]].noun
-            # one noun grounds every object of the group ("two cubes")
-            np_pieces = [Piece(text=_inflect_engine().number_to_words(len(ids)), mention=m),
-                         Piece(text=inflect_word(word, "NNS"), ref={**w.ref, "objects": list(ids)}, kind="noun",
-                               lemma=word, pos="n", form="NNS", mention=m)]
-        else:
-            # inside "X and Y" the adjectives of X and Y are joined with commas, not another "and"
-            np_pieces = _join([self.noun_phrase(rng, o, tense=tense, clause=False, adj_conj=None) for o in ids])
+    def _group_clause(self, rng, comp, ids: list, tense: str, np_no) -> list:
+        """"two cubes are on the ground", "a cube and a red ball were in the sky" (no post-modifiers:
+        the position is the predicate). [] when an object cannot be singled out."""
+        np_pieces = None
+        if len(ids) > 1 and rng.random() < 0.6:
+            np_pieces = self.ref.group(ids, np_id=next(np_no))
+        if np_pieces is None:
+            parts = []
+            for o in ids:
+                words = self.ref.choose(rng, o, post=False)
+                if words is None:
+                    return []
+                parts.append(self.ref.pieces(o, words, tense=tense, np_id=next(np_no)))
+            np_pieces = join(parts)
         plural = len(ids) > 1
-        be = "will be" if tense == "future_simple" else _be(tense, plural)
-        return np_pieces + [Piece(text=be), _word_piece(rng, comp)]
+        verb = "will be" if tense == "future_simple" else be(tense, plural)
+        return np_pieces + [Piece(text=verb), word_piece(self.sm, comp, pick_word(rng, comp))]
 
-    def _bystanders_only(self, rng, tense: str) -> Template:
+    def _bystanders_only(self, rng, tense: str) -> Template | None:
         pieces: list = []
-        for comp, ids in self._groups(rng, list(self.sm.objects)):
+        np_no = iter(range(1, 100))
+        for comp, ids in self._groups(list(self.sm.objects)):
+            sub = self._group_clause(rng, comp, ids, tense, np_no)
+            if not sub:
+                return None
             if pieces:
                 pieces += [Piece(text=",", punct=True), Piece(text="and")]
-            pieces += self._group_clause(rng, comp, ids, tense)
+            pieces += sub
         if not pieces:
             pieces = [Piece(text="an empty scene", ref=None)]
         pieces.append(Piece(text=".", punct=True))

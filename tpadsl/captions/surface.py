@@ -1,0 +1,121 @@
+"""Surface forms: caption pieces, inflection, articles and rendering with grounding spans.
+
+A sentence is a list of :class:`Piece` (a word or phrase plus what it grounds); :func:`render`
+joins them into text and character spans. Articles are resolved at render time against the word
+that follows, so a substituted synonym starting with a vowel still gets "an". Inflection is
+lemminflect's; articles, plurals and number words are inflect's.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+
+@dataclass(slots=True, kw_only=True)
+class Piece:
+    """A word or phrase of a caption. ``lemma``/``pos``/``form`` let synonyms re-inflect it."""
+
+    text: str
+    ref: dict | None = None         # what it expresses (grounding); None for function words
+    kind: str | None = None         # noun | adjective | adverb | complement | with | preposition | verb | relation
+    lemma: str | None = None
+    pos: str | None = None          # WordNet POS: n v a r
+    form: str | None = None         # Penn tag used to inflect (NN NNS VB VBZ VBD VBG VBN)
+    article: str | None = None      # "indef" | "def": resolved against the next word when rendered
+    mention: tuple = ()             # object ids whose noun phrase this piece belongs to
+    np: int = 0                     # which noun phrase of the sentence (an object may be named twice)
+    punct: bool = False
+    sense: str | None = None        # WordNet synset named by the lexicon ("" = no synonyms)
+
+    def copy(self) -> "Piece":
+        return Piece(**{k: getattr(self, k) for k in Piece.__slots__})
+
+
+@dataclass(slots=True, kw_only=True)
+class Template:
+    """A sampled sentence before rendering. ``structure`` lists the clause's components in the
+    order they are said (S subject, V verb, O other object phrases, P environment phrases)."""
+
+    pieces: list
+    structure: str
+    tense: str
+    voice: str
+    words: dict = field(default_factory=dict)
+
+
+_ENGINE = None
+
+
+def inflect_engine():
+    global _ENGINE
+    if _ENGINE is None:
+        import inflect
+        _ENGINE = inflect.engine()
+    return _ENGINE
+
+
+@functools.lru_cache(maxsize=65536)
+def inflect_word(lemma: str, form: str | None) -> str:
+    """Inflect a (possibly multi-word) lemma: the head is the last word of a noun, the first of a verb."""
+    if not form or form in ("NN", "VB", "JJ", "RB"):
+        return lemma
+    from lemminflect import getInflection
+    parts = lemma.split(" ")
+    i = len(parts) - 1 if form.startswith("NN") else 0
+    got = getInflection(parts[i], tag=form)
+    if not got:
+        got = (inflect_engine().plural_noun(parts[i]),) if form == "NNS" else (parts[i],)
+    parts[i] = got[0]
+    return " ".join(parts)
+
+
+def indefinite_article(phrase: str) -> str:
+    """'a' or 'an' for the phrase that follows (inflect's rules: "an hour", "a unicorn")."""
+    return _article_of_word(phrase.split(" ", 1)[0])
+
+
+@functools.lru_cache(maxsize=65536)
+def _article_of_word(word: str) -> str:
+    return inflect_engine().a(word).split(" ", 1)[0]
+
+
+def number_word(n: int) -> str:
+    return inflect_engine().number_to_words(n)
+
+
+def render(pieces: list) -> tuple[str, list]:
+    """Join pieces into a capitalised sentence; return the text and its grounding spans."""
+    texts = []
+    for i, p in enumerate(pieces):
+        t = p.text
+        if p.article == "indef":
+            nxt = next((q.text for q in pieces[i + 1:] if q.text and not q.punct), "thing")
+            t = indefinite_article(nxt)
+        elif p.article == "def":
+            t = "the"
+        texts.append(t)
+    out, starts = [], []
+    pos = 0
+    for p, t in zip(pieces, texts):
+        if out and not p.punct:
+            out.append(" ")
+            pos += 1
+        starts.append(pos)
+        out.append(t)
+        pos += len(t)
+    text = "".join(out)
+    if text:
+        text = text[0].upper() + text[1:]
+    spans = []
+    mentions: dict[tuple, list[int]] = {}
+    for p, s, t in zip(pieces, starts, texts):
+        if p.ref is not None:
+            spans.append({"start": s, "end": s + len(t), "text": text[s:s + len(t)], "kind": p.kind, **p.ref})
+        for oid in p.mention:
+            m = mentions.setdefault((p.np, oid), [s, s + len(t)])
+            m[0], m[1] = min(m[0], s), max(m[1], s + len(t))
+    for (_, oid), (s, e) in mentions.items():
+        spans.append({"start": s, "end": e, "text": text[s:e], "kind": "mention", "object": oid})
+    spans.sort(key=lambda d: (d["start"], -d["end"]))
+    return text, spans
