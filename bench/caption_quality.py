@@ -23,9 +23,13 @@ from tpadsl.compile import compile_file  # noqa: E402
 from tpadsl.sample import Sampler  # noqa: E402
 
 
-def first_np(c):
-    m = min((s for s in c["spans"] if s["kind"] == "mention"), key=lambda s: s["start"], default=None)
-    return (m["start"], m["end"]) if m else None
+def noun_phrases(c):
+    """(start, end, plural) of each noun phrase of a caption, from its mention spans."""
+    spans = {}
+    for s in c["spans"]:
+        if s["kind"] == "mention":
+            spans.setdefault((s["start"], s["end"]), []).append(s["object"])
+    return [(a, b, len(o) > 1) for (a, b), o in spans.items()]
 
 
 def main(argv=None) -> int:
@@ -53,7 +57,7 @@ def main(argv=None) -> int:
     print(f"{len(flat)} captions of {len(scenes)} scenes in {dt:.1f} s ({short} scenes with fewer than "
           f"{args.captions})")
     gc = GrammarCheck()
-    grammar = gc.check_many([(c["text"], first_np(c)) for _, c in flat])
+    grammar = gc.check_many([(c["text"], noun_phrases(c)) for _, c in flat])
     results = {"references": [], "structure": [], "grammar": []}
     for (s, c), g in zip(flat, grammar):
         for name, probs in (("references", check_references(s, prog.ir, c)),

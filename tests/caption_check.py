@@ -10,7 +10,7 @@
 ``check_structure(scene, ir, caption) -> list[str]``: the ``structure`` metadata is the order of
   the main clause's subject (S: the model's first declared role), verb (V), other object phrases
   (O) and environment phrases (P), repeats collapsed; ``voice`` matches the verb's.
-``GrammarCheck().check(text) -> list[str]``: a spaCy dependency parse (en_core_web_sm) has one
+``GrammarCheck().check(text, nps) -> list[str]``: a spaCy dependency parse (en_core_web_sm) has one
   sentence whose root is a verb; no adverb hangs on a noun or determiner; no two "-ly" adverbs in
   a row; no flat adverb or adjective directly before a participle ("has slow slid"); pre-noun
   adjectives are not coordinated ("a red and small cube") and come in English order (size,
@@ -208,45 +208,57 @@ class GrammarCheck:
         self.nlp.tokenizer.infix_finditer = compile_infix_regex(infixes).finditer
 
     def check_many(self, items: list) -> list[list[str]]:
-        """``items``: texts, or (text, (start, end) of its first noun phrase) pairs."""
-        items = [(x, None) if isinstance(x, str) else x for x in items]
-        docs = list(self.nlp.pipe([t for t, _ in items], batch_size=256))
-        out = [self._check(d) for d in docs]
-        # the small model reads "a sphere flies" as a compound noun now and then: a sentence whose
-        # root is not a verb is parsed again with its first noun phrase replaced by "it" (the
-        # pronoun test of constituency); it passes when that parse has one verb root
-        redo = [k for k, (o, (t, np_)) in enumerate(zip(out, items)) if np_ and any(p.startswith("root") for p in o)]
-        probes = [_pronoun(*items[k]) for k in redo]
-        for k, d in zip(redo, self.nlp.pipe(probes, batch_size=256)):
-            if not _root_problem(d):
-                out[k] = [p for p in out[k] if not p.startswith("root")]
-        return out
+        """``items``: texts, or (text, noun-phrase spans) pairs, a span being (start, end, plural).
 
-    def check(self, text: str, first_np=None) -> list[str]:
-        return self.check_many([(text, first_np)])[0]
+        The small model reads "a sphere flies" as a compound noun now and then, and hangs a
+        clause-final adverb on the noun before it. So the clause skeleton (one verb root, where
+        adverbs attach, participles) is checked on the sentence with each noun phrase replaced by
+        a pronoun (the pronoun test of constituency); what lies inside a noun phrase (adjective
+        order, coordination, doubled words) on the original parse."""
+        items = [(x, ()) if isinstance(x, str) else x for x in items]
+        docs = self.nlp.pipe([t for t, _ in items], batch_size=256)
+        skel = self.nlp.pipe([_pronouns(t, nps) for t, nps in items], batch_size=256)
+        return [_skeleton(k) + _inside(d) for d, k in zip(docs, skel)]
 
-    def _check(self, doc) -> list[str]:
-        out = []
-        sents = list(doc.sents)
-        if len(sents) != 1:
-            out.append(f"{len(sents)} sentences")
-        out += _root_problem(doc)
-        toks = list(doc)
-        for i, t in enumerate(toks):
-            if t.pos_ == "ADV" and t.head.pos_ in ("NOUN", "PROPN", "DET", "ADP", "PRON") and t.dep_ != "advmod" \
-                    and t.head.i != t.i and not any(c.dep_ == "det" for c in t.children):
-                out.append(f"dangling adverb {t.text!r} on {t.head.text!r}")
-            if i and t.text.lower() == toks[i - 1].text.lower() and t.is_alpha:
-                out.append(f"doubled word {t.text!r}")
-            if i and t.pos_ == "VERB" and t.tag_ in ("VBN", "VBG") and toks[i - 1].pos_ in ("ADV", "ADJ") \
-                    and not toks[i - 1].text.endswith("ly") and toks[i - 1].text.lower() not in ("not", "being"):
-                out.append(f"{toks[i - 1].text!r} before the participle {t.text!r}")
-            if i and t.text.endswith("ly") and toks[i - 1].text.endswith("ly") and t.pos_ == "ADV" \
-                    and toks[i - 1].pos_ == "ADV":
-                out.append(f"stacked adverbs {toks[i - 1].text!r} {t.text!r}")
-            if t.pos_ in ("NOUN", "PROPN"):
-                out += _prenominal(t)
-        return out
+    def check(self, text: str, nps=()) -> list[str]:
+        return self.check_many([(text, nps)])[0]
+
+
+def _skeleton(doc) -> list[str]:
+    out = []
+    if len(list(doc.sents)) != 1:
+        out.append("more than one sentence")
+    out += _root_problem(doc)
+    toks = list(doc)
+    for i, t in enumerate(toks):
+        if t.pos_ == "ADV" and t.head.pos_ in ("NOUN", "PROPN", "DET", "ADP", "PRON") and t.dep_ != "advmod" \
+                and t.head.i != t.i:
+            out.append(f"dangling adverb {t.text!r} on {t.head.text!r}")
+        if i and t.pos_ == "VERB" and t.tag_ in ("VBN", "VBG") and toks[i - 1].pos_ in ("ADV", "ADJ") \
+                and not toks[i - 1].text.endswith("ly") and toks[i - 1].text.lower() not in ("not", "being"):
+            out.append(f"{toks[i - 1].text!r} before the participle {t.text!r}")
+        if i and t.text.endswith("ly") and toks[i - 1].text.endswith("ly") and t.pos_ == "ADV" \
+                and toks[i - 1].pos_ == "ADV":
+            out.append(f"stacked adverbs {toks[i - 1].text!r} {t.text!r}")
+    return out
+
+
+def _inside(doc) -> list[str]:
+    out = []
+    toks = list(doc)
+    for i, t in enumerate(toks):
+        if i and t.text.lower() == toks[i - 1].text.lower() and t.is_alpha:
+            out.append(f"doubled word {t.text!r}")
+        if t.pos_ in ("NOUN", "PROPN"):
+            out += _prenominal(t)
+    return out
+
+
+def _pronouns(text: str, nps) -> str:
+    for a, b, plural in sorted(nps, reverse=True):
+        p = "they" if plural else "it"
+        text = text[:a] + (p.capitalize() if a == 0 else p) + text[b:]
+    return text
 
 
 def _root_problem(doc) -> list[str]:
@@ -254,11 +266,6 @@ def _root_problem(doc) -> list[str]:
     if len(roots) != 1 or roots[0].pos_ not in ("VERB", "AUX"):
         return [f"root {[(t.text, t.pos_) for t in roots]} is not one verb"]
     return []
-
-
-def _pronoun(text: str, np_) -> str:
-    a, b = np_
-    return text[:a] + ("It" if a == 0 else "it") + text[b:]
 
 
 def _prenominal(noun) -> list[str]:
