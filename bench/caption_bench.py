@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=1000)
     ap.add_argument("--filter-scenes", type=int, default=None, help="scenes for the filtered run (default: --scenes)")
     ap.add_argument("-n", "--captions", type=int, default=8)
-    ap.add_argument("--threshold", type=float, default=0.85)
+    ap.add_argument("--threshold", type=float, default=None, help="default: the calibrated one")
     args = ap.parse_args(argv)
     prog = compile_file(ROOT / "grammar" / "tpa_net.tpa")
     sampler = Sampler(prog)

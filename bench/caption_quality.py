@@ -19,8 +19,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from caption_check import GrammarCheck, check_references, check_structure  # noqa: E402
 from tpadsl.captions import CaptionConfig, Captioner, caption_rng  # noqa: E402
-from tpadsl.compile import compile_file  # noqa: E402
-from tpadsl.sample import Sampler  # noqa: E402
+from tpadsl.compiler import compile_file  # noqa: E402
+from tpadsl.sampler import Sampler  # noqa: E402
 
 
 def noun_phrases(c):

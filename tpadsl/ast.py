@@ -274,6 +274,12 @@ class LexMesh(Node):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class LexSense(Node):
+    word: str
+    synset: str | None     # a WordNet synset name ("ball.n.03"); None: the word has no synonyms
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class LexSilent(Node):
     paths: tuple[Path, ...]
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.lexer import PatternStr
@@ -398,6 +399,18 @@ class _ToAst(Transformer):
 
     def lex_mesh(self, meta, c):
         return ast.LexMesh(span=self._span(meta), mesh=self._string(c[0]), words=c[1])
+
+    def lex_sense(self, meta, c):
+        word, target = self._string(c[0]), c[1]
+        if target.type == "NAME":
+            if str(target) != "none":
+                raise self._err(f"a sense is a WordNet synset name in quotes (\"ball.n.03\") or none, "
+                                f"not {target}", self._tspan(target))
+            return ast.LexSense(span=self._span(meta), word=word, synset=None)
+        synset = self._string(target)
+        if not re.fullmatch(r"[^\s.]+(\.[^\s.]+)*\.[nvasr]\.\d\d", synset):
+            raise self._err(f"{synset!r} is not a WordNet synset name such as \"ball.n.03\"", self._tspan(target))
+        return ast.LexSense(span=self._span(meta), word=word, synset=synset)
 
     def lex_silent(self, meta, c):
         return ast.LexSilent(span=self._span(meta), paths=tuple(c))

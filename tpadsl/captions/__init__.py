@@ -35,7 +35,7 @@ class CaptionConfig:
     synonyms: bool = True
     synonym_rate: float = 0.4          # probability that each eligible word is replaced
     filter: bool = True
-    threshold: float = 0.85
+    threshold: float = 0.65            # calibrated: bench/synonym_eval.py
     conceptnet: str | None = None      # path of a local ConceptNet assertions file
     attempts_per_caption: int = 6      # template draws per requested caption (for distinct ones)
     paraphrasers: tuple = field(default=())   # specs, see backtranslate.load_paraphraser
@@ -72,11 +72,13 @@ class Captioner:
     @property
     def substituter(self):
         if self._substituter is None and self.config.synonyms:
-            from .synonyms import Substituter, SynonymsConceptNet, SynonymsWordNet
-            sources = [SynonymsWordNet()]
+            from .synonyms import Substituter, SynonymsConceptNet, shared_wordnet
+            sources = [shared_wordnet()]
             if self.config.conceptnet:
                 sources.append(SynonymsConceptNet(self.config.conceptnet))
-            self._substituter = Substituter(sources, rate=self.config.synonym_rate)
+            lw = self.lexicon.label_words()
+            self._substituter = Substituter(sources, rate=self.config.synonym_rate, lexicon_words=frozenset(lw),
+                                            label_words=lw)
         return self._substituter
 
     @property
@@ -100,8 +102,8 @@ class Captioner:
         """Lexicon verbs with no intransitive WordNet frame (empty when WordNet is not installed)."""
         if self._patient is None:
             try:
-                from .synonyms import SynonymsWordNet
-                wn = SynonymsWordNet()
+                from .synonyms import shared_wordnet
+                wn = shared_wordnet()
             except CaptionError:
                 self._patient = frozenset()
             else:

@@ -87,6 +87,18 @@ class Lexicon:
             if f["kind"] == "adjective":
                 self._order.setdefault(f["feature"], len(self._order))
 
+    # ---- words ----------------------------------------------------------------------------------
+    def label_words(self) -> dict:
+        """Every lexicon word -> the words said for every label it names ("ball" names a Sphere and
+        an icosphere mesh: only "ball" is common to both)."""
+        groups = [tuple(ws) for f in self.features for ws in f["words"].values()]
+        groups += list(self.meshes.values()) + list(self.verbs.values()) + list(self.relations.values())
+        out: dict = {}
+        for g in groups:
+            for w in g:
+                out[w] = out[w] & frozenset(g) if w in out else frozenset(g)
+        return out
+
     # ---- lookup ---------------------------------------------------------------------------------
     def _chain(self, symbol: str) -> list[str]:
         """The node and its ancestors, nearest first (lexicon entries are inherited)."""

@@ -9,7 +9,7 @@ from .context import label_names
 
 
 def lexicon(ctx, dynamics):
-    out = {"features": [], "verbs": {}, "relations": {}, "meshes": {}, "silent": []}
+    out = {"features": [], "verbs": {}, "relations": {}, "meshes": {}, "silent": [], "senses": {}}
     relation_names = {"none"} | {r["name"] for dm in dynamics.values() for r in dm["relations"]}
     for entry, prefix in ctx.d.lexicon:
         if isinstance(entry, ast.LexFeature):
@@ -49,11 +49,15 @@ def lexicon(ctx, dynamics):
         elif isinstance(entry, ast.LexMesh):
             out["meshes"].setdefault(entry.mesh, [])
             out["meshes"][entry.mesh] += [w for w in entry.words if w not in out["meshes"][entry.mesh]]
+        elif isinstance(entry, ast.LexSense):       # a later declaration wins (extensions may refine)
+            out["senses"][entry.word] = entry.synset
         elif isinstance(entry, ast.LexSilent):
             for p in entry.paths:
                 hit = _lex_feature(ctx, p, prefix)
                 if hit:
                     out["silent"].append({"node": hit[0], "feature": hit[1].key})
+    if not out["senses"]:
+        del out["senses"]       # only grammars that name senses carry the key
     return out
 
 
