@@ -1,6 +1,6 @@
 """Caption benchmark over scenes of the default grammar (one process, so figures are per core).
 
-    .venv/bin/python bench/caption_bench.py                      # 1,000 scenes, 8 captions each
+    .venv/bin/python bench/caption_bench.py                      # 1,000 scenes, 8 captions each, 1 torch thread
     .venv/bin/python bench/caption_bench.py --scenes 200 --filter-scenes 100
 
 Prints: template captions/s; captions/s with synonyms (no filter) and with synonyms + the
@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tpadsl.captions import CaptionConfig, Captioner, caption_rng  # noqa: E402
+from tpadsl.captions.filter import DEFAULT_THRESHOLD  # noqa: E402
 from tpadsl.compiler import compile_file  # noqa: E402
 from tpadsl.sampler import Sampler  # noqa: E402
 
@@ -38,7 +39,7 @@ def distinct_n(texts, n):
     return len(grams) / total if total else 0.0
 
 
-def run(cap, scenes, batch=32):
+def run(cap, scenes, batch=100):
     t0 = time.perf_counter()
     out = []
     for a in range(0, len(scenes), batch):
@@ -52,8 +53,12 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=1000)
     ap.add_argument("--filter-scenes", type=int, default=None, help="scenes for the filtered run (default: --scenes)")
     ap.add_argument("-n", "--captions", type=int, default=8)
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (1: figures per core)")
     ap.add_argument("--threshold", type=float, default=None, help="default: the calibrated one")
     args = ap.parse_args(argv)
+    args.threshold = DEFAULT_THRESHOLD if args.threshold is None else args.threshold
+    import torch
+    torch.set_num_threads(args.threads)
     prog = compile_file(ROOT / "grammar" / "tpa_net.tpa")
     sampler = Sampler(prog)
     scenes = [sampler.sample(seed=0, index=i) for i in range(args.scenes)]

@@ -35,12 +35,14 @@ def load(path=DATA) -> list[dict]:
 def proposed(rows: list, ir: dict) -> list[bool]:
     """Whether the synonym step proposes each row's replacement for its word."""
     lex = Lexicon(ir)
-    lw = lex.label_words()
-    every = frozenset(lw)
+    labels = lex.word_labels()
     wn = shared_wordnet()
     out = []
     for r in rows:
-        exclude = every - lw.get(r["original"], frozenset())
+        # the row's word may say several labels ("ball": a Sphere, an icosphere): a lexicon word
+        # is allowed only when it says one of them alone... for each of them
+        own = labels.get(r["original"], frozenset())
+        exclude = frozenset(w for w, ls in labels.items() if any(not ls <= {lab} for lab in own) or not own)
         cands = wn.candidates(r["original"], r["pos"], sense=lex.senses.get(r["original"]), exclude=exclude)
         out.append(r["replacement"] in {c.lemma for c in cands})
     return out

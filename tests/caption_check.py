@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import re
 
-FUNCTION = {"a", "an", "the", "that", "is", "was", "are", "were", "has", "had", "and", "with", ",",
+FUNCTION = {"a", "an", "the", "that", "is", "was", "are", "were", "has", "had", "and", "with", ",", "one", "of",
             "two", "three", "four", "five", "six"}
 NUMBERS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6}
 
@@ -84,34 +84,36 @@ def object_words(scene: dict, ir: dict) -> dict:
 
 
 def _substitutions(caption: dict) -> dict:
-    subs = {}
+    """character offset of a substituted word -> the word it replaced (a synonym means what its
+    original means)."""
+    subs: dict = {}
     for st in caption.get("provenance", []):
         if st.get("stage") == "synonyms" and st.get("kept"):
             for s in st.get("substitutions", []):
-                subs[s["replacement"]] = s["original"]
+                subs[s["start"]] = s["original"].lower()
     return subs
 
 
-def _segment(text: str, vocab: set, subs: dict):
-    """Split a mention's words into vocabulary phrases (longest first); None if some word is unknown."""
-    toks = [t for t in re.findall(r"[\w'-]+|,", text.lower())]
-    toks = [subs.get(t, t) for t in toks]
+def _segment(text: str, offset: int, vocab: set, subs: dict):
+    """Split a mention's words into vocabulary phrases (longest first), a substituted word read
+    as its original; a str (the word) if some word is unknown."""
+    toks = [(offset + m.start(), m.group()) for m in re.finditer(r"[\w'-]+|,", text.lower())]
+    words = [subs.get(pos, t) for pos, t in toks]
     out, i = [], 0
     longest = max((len(v.split()) for v in vocab), default=1)
-    while i < len(toks):
-        for k in range(min(longest, len(toks) - i), 0, -1):
-            ph = " ".join(toks[i:i + k])
+    while i < len(words):
+        for k in range(min(longest, len(words) - i), 0, -1):
+            ph = " ".join(words[i:i + k])
             if ph in vocab:
                 out.append(ph)
                 i += k
                 break
         else:
-            if toks[i] in FUNCTION:
-                out.append(None)
+            if words[i] in FUNCTION:
                 i += 1
             else:
-                return toks[i]
-    return [p for p in out if p]
+                return words[i]
+    return out
 
 
 def check_references(scene: dict, ir: dict, caption: dict) -> list[str]:
@@ -125,15 +127,20 @@ def check_references(scene: dict, ir: dict, caption: dict) -> list[str]:
         groups.setdefault((m["start"], m["end"]), []).append(m["object"])
     for (start, end), oids in sorted(groups.items()):
         text = caption["text"][start:end]
-        seg = _segment(text, vocab, subs)
+        seg = _segment(text, start, vocab, subs)
         if isinstance(seg, str):
             problems.append(f"unknown word {seg!r} in {text!r}")
             continue
         fit = [o for o, (nouns, descr) in words.items()
                if any(p in nouns for p in seg) and all(p in nouns or p in descr for p in seg)]
-        if set(fit) != set(oids):
-            problems.append(f"{text!r} fits {sorted(fit)}, names {sorted(oids)}: {caption['text']}")
         first = text.split(" ", 1)[0].lower()
+        m = re.match(r"one of (\w+) ", text.lower())
+        if m:       # "one of two gray cubes": exactly that many objects fit, the named one among them
+            if NUMBERS.get(m.group(1)) != len(fit) or not set(oids) <= set(fit):
+                problems.append(f"{text!r} fits {sorted(fit)}, names {sorted(oids)}: {caption['text']}")
+            first = "one"
+        elif set(fit) != set(oids):
+            problems.append(f"{text!r} fits {sorted(fit)}, names {sorted(oids)}: {caption['text']}")
         if first in NUMBERS and NUMBERS[first] != len(oids):
             problems.append(f"{text!r} counts {first} for {len(oids)} objects")
         if first == "the" and not set(oids) <= named:
@@ -184,9 +191,15 @@ MATERIAL = {"elastic", "rigid", "liquid", "snow", "mud", "sand", "granular", "ru
             "fluid", "stiff", "flexible", "grainy", "gritty", "muddy", "sandy", "snowy"}
 
 
+QUALITY = {"heavy", "light", "medium-weight", "weighty", "dense", "glossy", "shiny", "matte", "matt", "dull",
+           "smooth", "rough", "glistening", "lustrous", "bumpy", "shining"}
+CLASSED = SIZE | QUALITY | COLOUR | MATERIAL
+
+
 def adjective_rank(word: str) -> int:
+    """English order before a noun: size 0, physical quality 1, colour 2, material/type 3."""
     w = word.lower()
-    return 0 if w in SIZE else 2 if w in COLOUR else 3 if w in MATERIAL else 1
+    return 0 if w in SIZE else 1 if w in QUALITY else 2 if w in COLOUR else 3
 
 
 class GrammarCheck:
@@ -279,7 +292,7 @@ def _prenominal(noun) -> list[str]:
     span = [t for t in noun.doc[first:noun.i] if t.is_alpha]
     if any(t.lower_ == "and" for t in span):
         out.append(f"'and' inside the noun phrase before {noun.text!r}")
-    ranks = [adjective_rank(t.text) for t in span if t.pos_ == "ADJ" or t.lower_ in SIZE | COLOUR | MATERIAL]
+    ranks = [adjective_rank(t.text) for t in span if t.lower_ in CLASSED]
     if ranks != sorted(ranks):
         out.append(f"adjective order {[t.text for t in span]} before {noun.text!r}")
     return out

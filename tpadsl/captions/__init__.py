@@ -76,9 +76,8 @@ class Captioner:
             sources = [shared_wordnet()]
             if self.config.conceptnet:
                 sources.append(SynonymsConceptNet(self.config.conceptnet))
-            lw = self.lexicon.label_words()
-            self._substituter = Substituter(sources, rate=self.config.synonym_rate, lexicon_words=frozenset(lw),
-                                            label_words=lw)
+            self._substituter = Substituter(sources, rate=self.config.synonym_rate,
+                                            word_labels=self.lexicon.word_labels())
         return self._substituter
 
     @property
@@ -147,7 +146,10 @@ class Captioner:
                 else:
                     pieces, subs = sub.substitute(t, s_rng)
                     if subs:
-                        vtext, vspans = render(pieces)
+                        starts: list = []
+                        vtext, vspans = render(pieces, starts_out=starts)
+                        for sub in subs:
+                            sub["start"] = starts[sub["index"]]
                         pending.append((k, rec, vtext, vspans, subs))
                     else:
                         rec["provenance"].append({"stage": "synonyms", "substitutions": [], "text": text})
@@ -158,15 +160,11 @@ class Captioner:
         return records
 
     def _filter(self, pending: list) -> None:
-        """Score substituted captions. Each scene's sentences are encoded as one batch of their own,
-        so a scene's scores (and captions) do not depend on which other scenes are captioned with it."""
+        """Score substituted captions: one batch over all the captions and scenes of the call."""
         sim = self.similarity
         scores = None
         if sim and pending:
-            scores = []
-            for k in dict.fromkeys(p[0] for p in pending):
-                mine = [p for p in pending if p[0] == k]
-                scores.extend(sim.similarity([p[1]["text"] for p in mine], [p[2] for p in mine]).tolist())
+            scores = sim.similarity([p[1]["text"] for p in pending], [p[2] for p in pending]).tolist()
         for k, (_, rec, vtext, vspans, subs) in enumerate(pending):
             stage = {"stage": "synonyms", "text": vtext, "substitutions": subs}
             if scores is None:

@@ -26,6 +26,7 @@ class Word:
     kind: str                # noun | adjective | adverb | complement | preposition | verb | relation
     words: tuple[str, ...]
     ref: dict                # {"object": id, "feature": key, "label": L} or {"dynamic": M} / {"relation": R}
+    label: tuple = ()        # the lexicon label it says (a key of Lexicon.word_labels)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -88,15 +89,16 @@ class Lexicon:
                 self._order.setdefault(f["feature"], len(self._order))
 
     # ---- words ----------------------------------------------------------------------------------
-    def label_words(self) -> dict:
-        """Every lexicon word -> the words said for every label it names ("ball" names a Sphere and
-        an icosphere mesh: only "ball" is common to both)."""
-        groups = [tuple(ws) for f in self.features for ws in f["words"].values()]
-        groups += list(self.meshes.values()) + list(self.verbs.values()) + list(self.relations.values())
+    def word_labels(self) -> dict:
+        """Every lexicon word -> the labels (feature label, mesh, verb, relation) it is said for."""
+        groups = [((f["node"], f["feature"], lab), tuple(ws)) for f in self.features for lab, ws in f["words"].items()]
+        groups += [(("mesh", k), v) for k, v in self.meshes.items()]
+        groups += [(("verb", k), v) for k, v in self.verbs.items()]
+        groups += [(("relation", k), v) for k, v in self.relations.items()]
         out: dict = {}
-        for g in groups:
-            for w in g:
-                out[w] = out[w] & frozenset(g) if w in out else frozenset(g)
+        for key, ws in groups:
+            for w in ws:
+                out[w] = out.get(w, frozenset()) | {key}
         return out
 
     # ---- lookup ---------------------------------------------------------------------------------
@@ -168,7 +170,8 @@ class Lexicon:
             words = self.verbs.get(model)
             if not words:
                 raise CaptionError(f"dynamic model {model} has no verb in the lexicon: add `verb {model} \"...\"`")
-            verb = Word(kind="verb", words=words, ref={"dynamic": model, "variants": list(dyn.get("variants") or [])})
+            verb = Word(kind="verb", words=words, ref={"dynamic": model, "variants": list(dyn.get("variants") or [])},
+                        label=("verb", model))
             declared = [r for r in self.model_roles(model) if r in roles] or list(roles)[:1]
             subject = roles[declared[0]] if declared else None
             objs = tuple(roles[r] for r in declared[1:])
@@ -177,7 +180,8 @@ class Lexicon:
             if rel:
                 rwords = self.relations.get(rel)
                 if rwords:
-                    relation = Word(kind="relation", words=rwords, ref={"relation": rel, "dynamic": model})
+                    relation = Word(kind="relation", words=rwords, ref={"relation": rel, "dynamic": model},
+                                    label=("relation", rel))
                 else:
                     notes.append(f"relation {rel!r} has no words in the lexicon: not verbalised")
         in_roles = set(roles.values())
@@ -194,11 +198,13 @@ class Lexicon:
                 for e in self.entries(node["symbol"], key):
                     words = e["words"].get(label)
                     ref = {"object": node["id"], "feature": key, "label": label}
+                    lab = (e["node"], e["feature"], label)
                     if not words and e["kind"] == "noun" and isinstance(fv.get("value"), str):
                         words = self.meshes.get(fv["value"])
                         ref["mesh"] = fv["value"]
+                        lab = ("mesh", fv["value"])
                     if words:
-                        yield Word(kind=e["kind"], words=tuple(words), ref=ref)
+                        yield Word(kind=e["kind"], words=tuple(words), ref=ref, label=lab)
                         break       # a label has the words of one kind
 
     def _noun_phrase(self, node: dict, notes: list) -> NounPhrase:

@@ -84,7 +84,7 @@ class Realiser:
             out.append(mid)
         out.append(Piece(text=inflect_word(word, form), ref={**v.ref, "tense": tense,
                                                            "voice": "passive" if passive else "active"},
-                         kind="verb", lemma=word, pos="v", form=form, sense=self.sm.senses.get(word)))
+                         kind="verb", lemma=word, pos="v", form=form, sense=self.sm.senses.get(word), label=v.label))
         return out
 
     def adverbs(self, rng) -> tuple:
@@ -133,8 +133,8 @@ class Realiser:
 
         def phrase(oid, post):
             words = self.ref.choose(rng, oid, post=post)
-            if words is None:
-                return None
+            if words is None:        # no words tell it from its twins: "one of two gray cubes"
+                return self.ref.one_of(rng, oid, np_id=next(np_no)) if self.ref.twins(oid) else None
             said[oid] = words
             return self.ref.pieces(oid, words, tense=tense, np_id=next(np_no))
 

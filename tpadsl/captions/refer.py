@@ -49,7 +49,8 @@ def subset(rng: np.random.Generator, n: int, k: int) -> list:
 
 def word_piece(sm: SceneModel, w: Word, word: str, *, form=None, mention=(), np_id=0) -> Piece:
     return Piece(text=inflect_word(word, form) if form else word, ref=dict(w.ref), kind=w.kind, lemma=word,
-                 pos=_POS.get(w.kind), form=form, mention=mention, np=np_id, sense=sm.senses.get(word))
+                 pos=_POS.get(w.kind), form=form, mention=mention, np=np_id, sense=sm.senses.get(word),
+                 label=w.label)
 
 
 def join(items: list, conj: str = "and") -> list:
@@ -82,7 +83,12 @@ class Referrer:
         return [o for o in self.sm.objects if o not in exclude and noun in self.nouns[o]
                 and all(w in self.descr[o] for w in words)]
 
-    def choose(self, rng, oid: str, *, post, pre_words=None, noun_word=None):
+    def twins(self, oid: str) -> list:
+        """Other objects that every word of ``oid`` fits (no words tell them apart)."""
+        return [o for o in self.sm.objects if o != oid and self.nouns[o] >= self.nouns[oid]
+                and self.descr[o] >= self.descr[oid]]
+
+    def choose(self, rng, oid: str, *, post, pre_words=None, noun_word=None, twins=()):
         """The words of a phrase for ``oid``: (noun word, {pre index: word}, [(Word, word)] after
         the noun), or None when no choice of words singles the object out. ``post``: what may
         follow the noun: True (a "that" clause or "with"), "with" (only "with ...": a grammatical
@@ -105,7 +111,7 @@ class Referrer:
             after = [(rest[i], pick_word(rng, rest[i])) for i in subset(rng, len(rest), k)]
         while True:
             said = list(pre.values()) + [w for _, w in after]
-            rivals = self.fitting(noun, said, exclude=(oid,))
+            rivals = self.fitting(noun, said, exclude=(oid,) + tuple(twins))
             if not rivals:
                 return noun, pre, after
             best = self._best_addition(rng, oid, noun, pre, after, rivals, post)
@@ -177,6 +183,21 @@ class Referrer:
             out += [fn("with")] + _joined(withs, fn)
         return out
 
+    def one_of(self, rng, oid: str, *, np_id: int):
+        """"one of two gray cubes": an object no words tell apart from its twins."""
+        twins = self.twins(oid)
+        words = self.choose(rng, oid, post=False, twins=tuple(twins)) if twins else None
+        if words is None:
+            return None
+        noun, pre, _ = words
+        np_: NounPhrase = self.sm.objects[oid]
+        m = (oid,)
+        out = [Piece(text="one", mention=m, np=np_id), Piece(text="of", mention=m, np=np_id),
+               Piece(text=number_word(1 + len(twins)), mention=m, np=np_id)]
+        out += [word_piece(self.sm, np_.adjectives[i], pre[i], mention=m, np_id=np_id) for i in sorted(pre)]
+        out.append(word_piece(self.sm, np_.noun, noun, form="NNS", mention=m, np_id=np_id))
+        return out
+
     def group(self, ids: list, *, np_id: int):
         """"two cubes" for objects that are exactly the scene's objects called by one noun, else None."""
         word = next(iter(self.nouns[ids[0]]))
@@ -190,7 +211,7 @@ class Referrer:
         n = self.sm.objects[ids[0]].noun
         return [Piece(text=number_word(len(ids)), mention=m, np=np_id),
                 Piece(text=inflect_word(word, "NNS"), ref={**n.ref, "objects": list(ids)}, kind="noun", lemma=word,
-                      pos="n", form="NNS", mention=m, np=np_id, sense=self.sm.senses.get(word))]
+                      pos="n", form="NNS", mention=m, np=np_id, sense=self.sm.senses.get(word), label=n.label)]
 
 
 def _joined(ps: list, fn) -> list:

@@ -27,6 +27,7 @@ class Piece:
     np: int = 0                     # which noun phrase of the sentence (an object may be named twice)
     punct: bool = False
     sense: str | None = None        # WordNet synset named by the lexicon ("" = no synonyms)
+    label: tuple = ()               # the lexicon label the word says (synonyms must not say another)
 
     def copy(self) -> "Piece":
         return Piece(**{k: getattr(self, k) for k in Piece.__slots__})
@@ -55,6 +56,11 @@ def inflect_engine():
     return _ENGINE
 
 
+# verbs whose past forms American English makes regular ("leaped", not "leapt"): the captions use
+# American spelling ("gray", "color") throughout
+AMERICAN_REGULAR = frozenset({"leap", "dream", "learn", "spell", "burn", "kneel", "dwell", "spoil", "smell"})
+
+
 @functools.lru_cache(maxsize=65536)
 def inflect_word(lemma: str, form: str | None) -> str:
     """Inflect a (possibly multi-word) lemma: the head is the last word of a noun, the first of a verb."""
@@ -64,6 +70,8 @@ def inflect_word(lemma: str, form: str | None) -> str:
     parts = lemma.split(" ")
     i = len(parts) - 1 if form.startswith("NN") else 0
     got = getInflection(parts[i], tag=form)
+    if form in ("VBD", "VBN") and parts[i] in AMERICAN_REGULAR:
+        got = (parts[i] + ("d" if parts[i].endswith("e") else "ed"),)
     if not got:
         got = (inflect_engine().plural_noun(parts[i]),) if form == "NNS" else (parts[i],)
     parts[i] = got[0]
@@ -84,8 +92,9 @@ def number_word(n: int) -> str:
     return inflect_engine().number_to_words(n)
 
 
-def render(pieces: list) -> tuple[str, list]:
-    """Join pieces into a capitalised sentence; return the text and its grounding spans."""
+def render(pieces: list, *, starts_out: list | None = None) -> tuple[str, list]:
+    """Join pieces into a capitalised sentence; return the text and its grounding spans
+    (``starts_out``, when given, receives each piece's character offset)."""
     texts = []
     for i, p in enumerate(pieces):
         t = p.text
@@ -107,6 +116,8 @@ def render(pieces: list) -> tuple[str, list]:
     text = "".join(out)
     if text:
         text = text[0].upper() + text[1:]
+    if starts_out is not None:
+        starts_out.extend(starts)
     spans = []
     mentions: dict[tuple, list[int]] = {}
     for p, s, t in zip(pieces, starts, texts):

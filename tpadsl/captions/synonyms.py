@@ -214,21 +214,24 @@ class Substituter:
     """Replaces nouns, verbs, adjectives and adverbs of a template with synonyms. The same word
     naming the same thing is replaced the same way everywhere ("an orb ..., and the orb ...").
 
-    ``label_words``: for each lexicon word, the words of its own label(s); every other lexicon
-    word is excluded as a substitute (it would say another label)."""
+    ``word_labels``: every lexicon word -> the labels it says (:meth:`Lexicon.word_labels`); a
+    lexicon word is a substitute only when it says the piece's own label alone ("glossy" ->
+    "shiny", never "globe" -> "ball", also a Sphere's word)."""
 
-    def __init__(self, sources, *, rate: float = 0.4, lexicon_words: frozenset = frozenset(),
-                 label_words: dict | None = None):
+    def __init__(self, sources, *, rate: float = 0.4, word_labels: dict | None = None):
         self.sources = list(sources)
         self.rate = rate
-        self.lexicon_words = lexicon_words
-        self.label_words = label_words or {}
+        self.word_labels = word_labels or {}
         self._cache: dict = {}
 
-    def candidates(self, lemma: str, pos: str, sense: str | None = None) -> list[Candidate]:
-        key = (lemma, pos, sense)
+    def foreign(self, label) -> frozenset:
+        """Lexicon words that say some label other than ``label``."""
+        return frozenset(w for w, ls in self.word_labels.items() if not ls <= {label})
+
+    def candidates(self, lemma: str, pos: str, sense: str | None = None, label=()) -> list[Candidate]:
+        key = (lemma, pos, sense, label)
         if key not in self._cache:
-            exclude = self.lexicon_words - self.label_words.get(lemma, frozenset())
+            exclude = self.foreign(label)
             seen, out = set(), []
             for src in self.sources:
                 for c in src.candidates(lemma, pos, sense=sense, exclude=exclude):
@@ -247,7 +250,7 @@ class Substituter:
                 if key not in chosen:
                     chosen[key] = None
                     if rng.random() < self.rate:
-                        cands = self.candidates(p.lemma, p.pos, p.sense)
+                        cands = self.candidates(p.lemma, p.pos, p.sense, p.label)
                         if cands:
                             chosen[key] = cands[int(rng.integers(len(cands)))]
                 c = chosen[key]
