@@ -38,7 +38,7 @@ def default():
 
 
 # ---- senses -------------------------------------------------------------------------------------
-@pytest.mark.parametrize("word,pos,synset", [("cube", "n", "cube.n.01"), ("ball", "n", "ball.n.01"),
+@pytest.mark.parametrize("word,pos,synset", [("cube", "n", "cube.n.01"), ("ball", "n", "ball.n.03"), ("globe", "n", "ball.n.03"),
                                              ("torus", "n", "torus.n.01"), ("jump", "v", "jump.v.01"),
                                              ("throw", "v", "throw.v.01"), ("strike", "v", "strike.v.01"),
                                              ("rough", "a", "rough.a.01"), ("quickly", "r", "quickly.r.01")])
@@ -56,7 +56,7 @@ def test_substituted_words_are_lemmas_of_the_intended_synset(default, sim, wn):
             for sub in stage.get("substitutions", []):
                 subs += 1
                 syn = wn.wn.synset(sub["synset"])
-                assert syn == wn.sense(sub["original_lemma"], sub["pos"])
+                assert syn == wn.sense(sub["original_lemma"], sub["pos"], cap.lexicon.senses.get(sub["original_lemma"]))
                 assert sub["lemma"].replace(" ", "_") in syn.lemma_names()
                 assert sub["lemma"] != sub["original_lemma"]
             if stage.get("substitutions"):
@@ -80,7 +80,7 @@ class _Fixed:
     def __init__(self, table):
         self.table = table
 
-    def candidates(self, lemma, pos):
+    def candidates(self, lemma, pos, **_):
         return [Candidate(lemma=w, synset=s, source=self.source) for w, s in self.table.get((lemma, pos), [])]
 
 

@@ -7,8 +7,8 @@ intended synset, re-inflected to the original's form:
 - **The sense.** The lexicon may name it (``sense "globe": "ball.n.03"``; ``none``: no synonyms).
   Otherwise it is the most frequent sense (WordNet orders senses by tag counts) of the part of
   speech that contains the word, looking first in the lexicographer files that fit the slot:
-  shape nouns are things (noun.shape, noun.artifact, noun.object, in that order), verbs motions
-  (verb.motion, verb.contact).
+  shape nouns are things (noun.shape, noun.artifact, noun.object, in that order), verbs motions or
+  contacts (verb.motion, verb.contact: the most frequent of either).
 - **The lemmas.** Dropped: multi-word lemmas (technical terms such as "regular hexahedron",
   phrasal verbs such as "strike up", which change the construction); capitalised and non-ASCII
   ones; words of another label of the lexicon ("block" for a cube would name another shape);
@@ -103,10 +103,14 @@ class SynonymsWordNet:
             name = lemma.replace(" ", "_").lower()
             syns = [s for s in self.wn.synsets(name, pos) if name in (n.lower() for n in s.lemma_names())]
             chosen = None
-            for lexname in PREFERRED_LEXNAMES.get(pos, ()):
-                chosen = next((s for s in syns if s.lexname() == lexname), None)
-                if chosen is not None:
-                    break
+            pref = PREFERRED_LEXNAMES.get(pos, ())
+            if pos == "n":        # a shape noun names a shape before an artifact before an object
+                for lexname in pref:
+                    chosen = next((s for s in syns if s.lexname() == lexname), None)
+                    if chosen is not None:
+                        break
+            else:                 # verbs: the most frequent motion or contact sense
+                chosen = next((s for s in syns if s.lexname() in pref), None)
             self._sense[key] = chosen if chosen is not None else (syns[0] if syns else None)
         return self._sense[key]
 
