@@ -17,53 +17,21 @@ import abc
 import enum
 import importlib.util
 import inspect
-import sys
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, Iterable, Iterator, Mapping, Sequence
 
-from .errors import TpaError, did_you_mean
+# The backend errors live with the others in tpadsl.errors; backends import them from here.
+from .errors import (BackendError, BackendNotFoundError, BackendUnavailableError, SimulationFailed,  # noqa: F401
+                     TpaError, did_you_mean)
 
 if TYPE_CHECKING:
+    from .scene import Scene
     from .simresult import SimResult, SimResultWriter
 
 ENTRY_POINT_GROUP = "tpadsl.backends"
-
-
-# ---- errors -------------------------------------------------------------------------------
-
-
-class BackendError(TpaError):
-    """A backend cannot be found, loaded or run."""
-
-
-class BackendNotFoundError(BackendError):
-    """No installed backend has the requested name or family."""
-
-
-class BackendUnavailableError(BackendError):
-    """A backend is installed but cannot run here (missing dependency or device)."""
-
-
-class SimulationFailed(BackendError):
-    """A simulation ran but failed (divergence, inverted elements, time-out).
-
-    ``reason`` is a short machine-friendly cause, e.g. ``"diverged"``; ``frame`` is the output
-    frame at which it was detected, when known.
-    """
-
-    def __init__(self, reason: str, *, detail: str = "", frame: int | None = None,
-                 backend: str | None = None):
-        at = f" at frame {frame}" if frame is not None else ""
-        by = f"{backend}: " if backend else ""
-        more = f" ({detail})" if detail else ""
-        super().__init__(f"{by}simulation failed{at}: {reason}{more}")
-        self.reason = reason
-        self.detail = detail
-        self.frame = frame
-        self.backend = backend
 
 
 # ---- interface ----------------------------------------------------------------------------
@@ -82,12 +50,37 @@ def device_type(device: str) -> str:
     return kind
 
 
+FEATURE_SITES = ("object", "target", "collision", "environment", "render")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class FeatureUse:
+    """A feature a backend reads from scenes (declared in :attr:`Backend.features`).
+
+    ``on``: which nodes carry it, one of :data:`FEATURE_SITES` ("object" is every object,
+    "target"/"collision" one pool, "environment"/"render" the node of that tag); ``keys``:
+    ``"Attribute.feature"`` names or ``"bind:NAME"`` for a bind, any one of which serves;
+    ``needed``: a scene without it cannot run (else the backend uses a default).
+    """
+
+    on: str
+    keys: tuple[str, ...]
+    needed: bool = False
+    why: str = ""
+
+    def __post_init__(self):
+        if self.on not in FEATURE_SITES or not self.keys:
+            raise ValueError(f"FeatureUse(on={self.on!r}, keys={self.keys!r}): on is one of {FEATURE_SITES}")
+
+
 class Backend(abc.ABC):
     """Base of every backend. Subclasses set the class attributes and do no work at import.
 
     ``capabilities`` names what the backend can do (``"ipc"``, ``"mpm"``, ``"cpu"``,
     ``"cuda"``, ``"rgb"``, ``"depth"``, ...); ``requires`` lists import names checked before
-    instantiation, with ``install_names`` mapping an import name to what to ``pip install``.
+    instantiation, with ``install_names`` mapping an import name to what to ``pip install``;
+    ``features`` declares the scene features it reads (:class:`FeatureUse`), so that
+    ``tpadsl check --backend NAME`` can tell a grammar that lacks one.
     Options given to :func:`load_backend` are the constructor's keyword arguments.
     """
 
@@ -97,6 +90,7 @@ class Backend(abc.ABC):
     capabilities: ClassVar[frozenset[str]] = frozenset()
     requires: ClassVar[tuple[str, ...]] = ()
     install_names: ClassVar[Mapping[str, str]] = MappingProxyType({})
+    features: ClassVar[tuple[FeatureUse, ...]] = ()
 
     def prepare(self, *, cache_dir: Path, device: str) -> None:
         """Do expensive one-time setup (import heavy modules, compile kernels, load assets)."""
@@ -126,14 +120,15 @@ class Simulator(Backend):
     family: ClassVar[str] = ""
 
     @abc.abstractmethod
-    def run(self, scene: Mapping[str, Any], *, out_dir: Path, device: str) -> SimResult:
-        """Simulate a scene (the dict of a ``tpadsl sample`` scene file).
+    def run(self, scene: Scene, *, out_dir: Path, device: str) -> SimResult:
+        """Simulate a scene (a :class:`~tpadsl.scene.Scene`; during the move from dicts a scene
+        dict may also come: :func:`tpadsl.scene.as_scene` / :func:`~tpadsl.scene.scene_dict`).
 
         Writes the result to ``result_dir(out_dir)`` (``<out_dir>/sim``) and returns it
         opened. Raises :class:`SimulationFailed` when the simulation diverges.
         """
 
-    def open_result(self, scene: Mapping[str, Any], *, out_dir: Path, device: str, fps: float,
+    def open_result(self, scene: Scene | Mapping[str, Any], *, out_dir: Path, device: str, fps: float,
                     parameters: Mapping[str, Any] | None = None,
                     overwrite: bool = False) -> SimResultWriter:
         """A :class:`~tpadsl.simresult.SimResultWriter` for ``<out_dir>/sim`` with provenance
@@ -163,7 +158,7 @@ class RenderJob:
     ``views`` cameras and ``resolution`` (width, height) px; ``name`` names it in messages."""
 
     name: str
-    scene: Mapping[str, Any]
+    scene: Scene
     sim: SimResult
     out_dir: Path
     views: int
@@ -180,7 +175,7 @@ class Renderer(Backend):
     kind = BackendKind.RENDERER
     passes: ClassVar[tuple[str, ...]] = ("rgb",)
 
-    def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
+    def fallback_result(self, scene: Scene, scene_dir: Path) -> SimResult:
         """A result to render when ``<scene_dir>/sim`` holds none (written there and returned
         opened). This base renderer has none and raises :class:`BackendError`."""
         raise BackendError(f"no simulation result in {Path(scene_dir) / 'sim'}; run `tpadsl simulate` "
@@ -202,10 +197,12 @@ class Renderer(Backend):
             yield job, res
 
     @abc.abstractmethod
-    def render(self, scene: Mapping[str, Any], sim: SimResult, *, out_dir: Path, views: int,
+    def render(self, scene: Scene, sim: SimResult, *, out_dir: Path, views: int,
                device: str, passes: Sequence[str] = ("rgb",),
                resolution: tuple[int, int] = (512, 512)) -> RenderResult:
-        """Render ``views`` camera views of every frame; ``resolution`` is (width, height) px."""
+        """Render ``views`` camera views of every frame of ``scene`` (a
+        :class:`~tpadsl.scene.Scene`, or during the move from dicts a scene dict);
+        ``resolution`` is (width, height) px."""
 
 
 # ---- discovery ----------------------------------------------------------------------------
@@ -256,10 +253,10 @@ def _entry_point(name: str) -> metadata.EntryPoint:
     names = sorted({ep.name for ep in eps})
     listed = f"installed: {', '.join(names)}" if names else "no backends installed"
     raise BackendNotFoundError(f"unknown backend {name!r}; {listed}",
-                               hint=did_you_mean(name, names) or _INSTALL_HINT)
+                               hint=did_you_mean(name, names) or INSTALL_HINT)
 
 
-_INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
+INSTALL_HINT = "install one with `pip install ./backends/<name>`; see docs/backends.md"
 
 
 def _missing_requirements(cls: type[Backend]) -> list[str]:
@@ -357,7 +354,7 @@ def find_simulator(family: str, *, capabilities: Iterable[str] = (), **options: 
     if broken:
         have += f"; could not import: {', '.join(broken)}"
     raise BackendNotFoundError(f"no simulator of family {family!r}{need}; {have}",
-                               hint=did_you_mean(family, families) or _INSTALL_HINT)
+                               hint=did_you_mean(family, families) or INSTALL_HINT)
 
 
 def find_renderer(name: str | None = None, **options: Any) -> Renderer:
@@ -383,10 +380,10 @@ def find_renderer(name: str | None = None, **options: Any) -> Renderer:
             return r
     if unavailable:
         raise unavailable[0]
-    raise BackendNotFoundError("no renderer installed", hint=_INSTALL_HINT)
+    raise BackendNotFoundError("no renderer installed", hint=INSTALL_HINT)
 
 
-# ---- the `tpadsl backends` command --------------------------------------------------------
+# ---- the `tpadsl backends` table --------------------------------------------------------
 
 
 def format_backends_table(infos: Sequence[BackendInfo]) -> str:
@@ -398,18 +395,3 @@ def format_backends_table(infos: Sequence[BackendInfo]) -> str:
     widths = [max(len(r[c]) for r in rows) for c in range(3)]
     return "\n".join(
         "  ".join(cell.ljust(w) for cell, w in zip(r[:3], widths)) + "  " + r[3] for r in rows)
-
-
-def backends_main(argv: Sequence[str] | None = None) -> int:
-    """``tpadsl backends``: print the installed backends; returns the exit code (0, or 2 for
-    unexpected arguments)."""
-    if argv:
-        print(f"usage: tpadsl backends\nerror: unexpected arguments: {' '.join(argv)}",
-              file=sys.stderr)
-        return 2
-    infos = available_backends()
-    print(format_backends_table(infos))
-    if not infos:
-        print(f"hint: {_INSTALL_HINT} (a distribution with an entry point in group "
-              f"{ENTRY_POINT_GROUP!r})")
-    return 0

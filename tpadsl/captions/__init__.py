@@ -45,8 +45,11 @@ class CaptionConfig:
                 "threshold": self.threshold, "conceptnet": self.conceptnet, "paraphrasers": list(self.paraphrasers)}
 
 
-def caption_rng(scene: dict) -> np.random.Generator:
-    """The caption stream of a scene: depends only on the scene's seed and index."""
+def caption_rng(scene) -> np.random.Generator:
+    """The caption stream of a scene (a :class:`tpadsl.scene.Scene` or its dict): depends only on
+    the scene's seed and index."""
+    from ..scene import scene_dict
+    scene = scene_dict(scene)
     try:
         seed, index = int(scene["seed"]), int(scene["index"])
     except (KeyError, TypeError, ValueError) as e:
@@ -112,8 +115,9 @@ class Captioner:
     # ---- captioning ------------------------------------------------------------------------------
     def templates(self, scene: dict, *, rng: np.random.Generator, n: int | None = None) -> list:
         """Up to n distinct sentence templates of a scene: (template, text, spans)."""
+        from ..scene import scene_dict
         n = n or self.config.n
-        realiser = Realiser(self.lexicon.scene_model(scene), patient_verbs=self.patient_verbs)
+        realiser = Realiser(self.lexicon.scene_model(scene_dict(scene)), patient_verbs=self.patient_verbs)
         out, seen = [], set()
         for _ in range(n * self.config.attempts_per_caption):
             t = realiser.sample(rng)
@@ -195,8 +199,10 @@ def describe(scene: dict, *, ir: dict, rng: np.random.Generator, config: Caption
     return Captioner(ir, config=config).describe(scene, rng=rng)
 
 
-def captions_document(scene: dict, captions: list, *, config: CaptionConfig, ir_hash: str | None = None) -> dict:
-    """The `captions.json` record of one scene."""
+def captions_document(scene, captions: list, *, config: CaptionConfig, ir_hash: str | None = None) -> dict:
+    """The `captions.json` record of one scene (a :class:`tpadsl.scene.Scene` or its dict)."""
+    from ..scene import scene_dict
+    scene = scene_dict(scene)
     return {"format": CAPTIONS_FORMAT, "format_version": CAPTIONS_FORMAT_VERSION,
             "scene": {"seed": scene.get("seed"), "index": scene.get("index"),
                       "ir_hash": ir_hash or (scene.get("ir") or {}).get("hash")},

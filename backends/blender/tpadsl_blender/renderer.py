@@ -25,7 +25,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from tpadsl.backends import RenderResult, Renderer
+from tpadsl.backends import FeatureUse, RenderResult, Renderer
 from tpadsl.simresult import ObjectKind, SimResult, hash_scene
 
 from . import __version__
@@ -76,6 +76,25 @@ def encode_mp4(pngs: Sequence[Path], path: Path, fps: float, *, crf: int = 18) -
                 out.mux(packet)
 
 
+def blender_python() -> str | None:
+    """The interpreter that runs the Blender worker when it is not this one: ``$TPADSL_BLENDER_PYTHON``,
+    else the venv ``scripts/setup.sh`` makes beside this one with ``TPADSL_BLENDER_VENV=1``
+    (``<prefix>-blender``, e.g. ``.venv-blender``), else None (bpy runs under this interpreter)."""
+    env = os.environ.get("TPADSL_BLENDER_PYTHON")
+    if env:
+        return env
+    sibling = Path(sys.prefix + "-blender") / "bin" / "python"
+    return str(sibling) if sibling.is_file() else None
+
+
+def _worker_pythonpath() -> str:
+    """tpadsl and tpadsl_blender importable in a separate interpreter (it needs numpy, jsonschema,
+    bpy and OpenEXR of its own)."""
+    import tpadsl
+    dirs = [str(Path(tpadsl.__file__).resolve().parents[1]), str(Path(__file__).resolve().parents[1])]
+    return os.pathsep.join(dirs + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+
+
 class RendererBlender(Renderer):
     """Blender (``bpy``) renderer: Cycles with denoising by default, Workbench / EEVEE previews.
 
@@ -89,9 +108,20 @@ class RendererBlender(Renderer):
     name = "blender"
     version = __version__
     capabilities = frozenset({"cpu", "cuda", *PASSES})
-    requires = ("bpy", "OpenEXR", "av")
+    # bpy and OpenEXR are the worker's: checked here unless it runs in its own interpreter
+    requires = ("av",) if blender_python() else ("bpy", "OpenEXR", "av")
     install_names = {"bpy": "bpy==5.0.1", "OpenEXR": "OpenEXR", "av": "av"}
     passes = PASSES
+    features = (   # what plan.scene_looks reads
+        FeatureUse(on="object", keys=("bind:position",), needed=True, why="centre [m]"),
+        FeatureUse(on="object", keys=("bind:size",), needed=True, why="extent [m]"),
+        *(FeatureUse(on="object", keys=(k,)) for k in (
+            "Shape.shape", "Appearance.color", "Appearance.finish", "bind:material")),
+        *(FeatureUse(on="render", keys=(k,)) for k in (
+            "Background.light", "Background.texture", "Camera.camera", "Camera.viewpoint")),
+        *(FeatureUse(on="environment", keys=(k,)) for k in (
+            "Boundary.boundary", "Temporal.fps")),
+    )
 
     def __init__(self, *, engine: str | None = None, samples: int | None = None,
                  denoise: bool = True,
@@ -159,6 +189,8 @@ class RendererBlender(Renderer):
         """Render ``views`` views of every planned frame into ``out_dir`` (created whole at
         the end; an existing one is replaced only with ``overwrite=True``). Raises
         :class:`RenderFailed` when Blender crashes, errs or times out."""
+        from tpadsl.scene import scene_dict
+        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         self.check_device(device)
         out_dir = Path(out_dir)
         if out_dir.exists() and not self.overwrite:
@@ -188,8 +220,11 @@ class RendererBlender(Renderer):
         job_file = work / "job.json"
         job_file.write_text(json.dumps(job), encoding="utf-8")
         log = work / "blender.log"
-        cmd = [sys.executable, "-m", "tpadsl_blender.worker", str(job_file)]
+        python = blender_python()
+        cmd = [python or sys.executable, "-m", "tpadsl_blender.worker", str(job_file)]
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        if python:
+            env["PYTHONPATH"] = _worker_pythonpath()
         t0 = time.perf_counter()
         with open(log, "wb") as fh:
             try:
@@ -198,6 +233,11 @@ class RendererBlender(Renderer):
             except subprocess.TimeoutExpired:
                 raise RenderFailed(f"Blender timed out after {self.settings.timeout_s:.0f} s "
                                    f"rendering {job['sim_dir']}") from None
+            except OSError as exc:     # the configured interpreter is missing or not executable
+                from tpadsl.backends import BackendUnavailableError
+                raise BackendUnavailableError(
+                    f"backend unavailable: cannot start the Blender interpreter {cmd[0]}: {exc.strerror} "
+                    "(TPADSL_BLENDER_PYTHON, or the venv made with TPADSL_BLENDER_VENV=1 scripts/setup.sh)") from None
         tail = log.read_text(encoding="utf-8", errors="replace")[-3000:]
         if proc.returncode != 0:
             raise RenderFailed(f"Blender worker exited with status {proc.returncode} rendering "
@@ -264,7 +304,9 @@ class RendererBlender(Renderer):
     def fallback_result(self, scene: Mapping[str, Any], scene_dir: Path) -> SimResult:
         """A kinematic result (ballistic rigid motion, no contacts; see
         :mod:`tpadsl_blender.kinematic`) written to ``<scene_dir>/sim``."""
+        from tpadsl.scene import scene_dict
         from .kinematic import write_kinematic_result
+        scene = scene_dict(scene)   # reads the scene dict until this backend moves to tpadsl.scene.Scene
         f = self.settings.frames
         n = max(f) + 1 if f and not isinstance(f, slice) else None
         return write_kinematic_result(scene, scene_dir, n_frames=n)
