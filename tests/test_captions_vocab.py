@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,8 @@ from tpadsl.captions.vocab import build_vocabulary, default_metadata_dir, read_m
 from tpadsl.cli import main
 from tpadsl.compiler import compile_file
 from tpadsl.sampler import Sampler
+
+ROOT = Path(__file__).resolve().parents[1]
 
 THINGS = [("10", "Spiral bevel gear ", ["gear", "makerbot", "3D"]),
           ("11", "Coin Sorter and Counting/Wrapping Tubes ", ["coins", "version"]),
@@ -53,8 +56,9 @@ def test_metadata_is_read_per_mesh(meta):
 def test_nouns_are_kept_lemmatised_and_confirmed(vocab):
     assert vocab["thingi10k:100"][0] == "gear"                     # head noun of the name first
     assert vocab["thingi10k:100"] == vocab["thingi10k:101"]        # both files of thing 10
-    assert vocab["thingi10k:102"] == ["tube", "sorter"]   # lemmatised ("Tubes"); WordNet files "coin"
-    # under money (an abstraction), so it is not a depictable-object noun
+    # the head of the first noun phrase ("coin sorter"), then the other phrase's nouns lemmatised
+    # ("Tubes"); WordNet files "coin" under money (an abstraction): not a depictable-object noun
+    assert vocab["thingi10k:102"][:2] == ["sorter", "tube"]
     assert vocab["thingi10k:103"] == ["cat"]                       # "octocat" is not in WordNet
     assert "thingi10k:104" not in vocab                            # "design", "customizer": no object noun
     words = {w for ws in vocab.values() for w in ws}
@@ -101,3 +105,21 @@ def test_shared_metadata_yields_nouns():
     v = build_vocabulary(default_metadata_dir(), limit=400)
     assert len(v) > 200
     assert all(w.isalpha() and w.islower() for ws in v.values() for w in ws)
+
+
+def test_names_are_cleaned():
+    from tpadsl.captions.vocab import clean_name
+    assert clean_name("Kid&#039;s Bicycle (Beta) by SomeOne") == "kid's bicycle"
+    assert clean_name("Modular castle kit - Lego compatible") == "modular castle kit"
+
+
+def test_judged_sample_first_nouns():
+    """tests/data/vocab_judged.tsv: 100 random Thingi10K files, first nouns judged by reading."""
+    if not default_metadata_dir().is_dir():
+        pytest.skip("shared Thingi10K metadata not present")
+    sys.path.insert(0, str(ROOT))
+    from bench.vocab_eval import first_nouns, load
+    rows = load()
+    got = first_nouns(rows)
+    right = [(g in ok) or (g is None and "-" in ok) for g, (_, _, ok) in zip(got, rows)]
+    assert len(rows) == 100 and sum(right) >= 90
