@@ -128,3 +128,17 @@ def test_labelled_synonym_set_and_the_step():
     assert sum(good) / len(good) >= 0.8 and sum(bad) / len(bad) <= 0.1
     for r in rows:
         assert json.dumps(r) and r["template"] != r["paraphrase"]
+
+
+def test_cached_synonym_table_matches_wordnet(tmp_path, monkeypatch):
+    from tpadsl.captions.model import Lexicon
+    from tpadsl.captions.synonyms import Substituter, cached_table, lexicon_pieces, shared_wordnet
+    monkeypatch.setenv("TPADSL_CACHE", str(tmp_path))
+    lex = Lexicon(compile_file(ROOT / "grammar" / "tpa_net.tpa").ir)
+    table = cached_table(lex)
+    assert list(tmp_path.glob("synonyms-*.json")) and cached_table(lex) == table
+    direct = Substituter([shared_wordnet()], word_labels=lex.word_labels())
+    cached = Substituter([], word_labels=lex.word_labels(), table=table["candidates"])
+    for piece in lexicon_pieces(lex):
+        assert direct.candidates(*piece) == cached.candidates(*piece)
+    assert "throw" in table["patient"]

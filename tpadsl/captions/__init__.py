@@ -75,12 +75,14 @@ class Captioner:
     @property
     def substituter(self):
         if self._substituter is None and self.config.synonyms:
-            from .synonyms import Substituter, SynonymsConceptNet, shared_wordnet
-            sources = [shared_wordnet()]
-            if self.config.conceptnet:
-                sources.append(SynonymsConceptNet(self.config.conceptnet))
+            from .synonyms import Substituter, SynonymsConceptNet, cached_table, shared_wordnet
+            if self.config.conceptnet:      # ConceptNet words join WordNet's: no cached table
+                sources = [shared_wordnet(), SynonymsConceptNet(self.config.conceptnet)]
+                table = None
+            else:                           # WordNet's candidates for every lexicon word, cached
+                sources, table = [], cached_table(self.lexicon)["candidates"]
             self._substituter = Substituter(sources, rate=self.config.synonym_rate,
-                                            word_labels=self.lexicon.word_labels())
+                                            word_labels=self.lexicon.word_labels(), table=table)
         return self._substituter
 
     @property
@@ -104,12 +106,10 @@ class Captioner:
         """Lexicon verbs with no intransitive WordNet frame (empty when WordNet is not installed)."""
         if self._patient is None:
             try:
-                from .synonyms import shared_wordnet
-                wn = shared_wordnet()
+                from .synonyms import cached_table
+                self._patient = frozenset(cached_table(self.lexicon)["patient"])
             except CaptionError:
                 self._patient = frozenset()
-            else:
-                self._patient = frozenset(w for ws in self.lexicon.verbs.values() for w in ws if wn.transitive_only(w))
         return self._patient
 
     # ---- captioning ------------------------------------------------------------------------------

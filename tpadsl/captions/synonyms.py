@@ -222,10 +222,11 @@ class Substituter:
     lexicon word is a substitute only when it says the piece's own label alone ("glossy" ->
     "shiny", never "globe" -> "ball", also a Sphere's word)."""
 
-    def __init__(self, sources, *, rate: float = 0.4, word_labels: dict | None = None):
+    def __init__(self, sources, *, rate: float = 0.4, word_labels: dict | None = None, table: dict | None = None):
         self.sources = list(sources)
         self.rate = rate
         self.word_labels = word_labels or {}
+        self.table = table or {}           # table_key -> [[lemma, synset]] (cached_table's candidates)
         self._cache: dict = {}
 
     def foreign(self, label) -> frozenset:
@@ -234,6 +235,10 @@ class Substituter:
 
     def candidates(self, lemma: str, pos: str, sense: str | None = None, label=()) -> list[Candidate]:
         key = (lemma, pos, sense, label)
+        if key not in self._cache and self.table:
+            got = self.table.get(table_key(lemma, pos, sense, label))
+            if got is not None and not self.sources:
+                self._cache[key] = [Candidate(lemma=w, synset=s, source="wordnet") for w, s in got]
         if key not in self._cache:
             exclude = self.foreign(label)
             seen, out = set(), []
@@ -269,3 +274,60 @@ class Substituter:
 
 
 __all__ = ["Candidate", "Piece", "Substituter", "SynonymsConceptNet", "SynonymsWordNet"]
+
+
+# ---- a per-lexicon table of candidates, cached on disk (WordNet takes seconds to load) -----------
+TABLE_VERSION = 1
+
+
+def lexicon_pieces(lexicon) -> list:
+    """(lemma, pos, sense, label) of every word the realiser may say with synonyms."""
+    pos_of = {"noun": "n", "adjective": "a", "adverb": "r", "direction": "r"}
+    out = []
+    for f in lexicon.features:
+        p = pos_of.get(f["kind"])
+        if p:
+            out += [(w, p, (f["node"], f["feature"], lab)) for lab, ws in f["words"].items() for w in ws]
+    out += [(w, "n", ("mesh", k)) for k, ws in lexicon.meshes.items() for w in ws]
+    out += [(w, "v", ("verb", k)) for k, ws in lexicon.verbs.items() for w in ws]
+    return [(w, p, lexicon.senses.get(w), lab) for w, p, lab in out]
+
+
+def table_key(lemma, pos, sense, label) -> str:
+    import json
+    return json.dumps([lemma, pos, sense, list(label)])
+
+
+def build_table(lexicon, wn: SynonymsWordNet) -> dict:
+    sub = Substituter([wn], word_labels=lexicon.word_labels())
+    cands = {table_key(*k): [[c.lemma, c.synset] for c in sub.candidates(k[0], k[1], k[2], k[3])]
+             for k in lexicon_pieces(lexicon)}
+    patient = sorted(w for ws in lexicon.verbs.values() for w in ws if wn.transitive_only(w))
+    return {"version": TABLE_VERSION, "candidates": cands, "patient": patient}
+
+
+def cached_table(lexicon) -> dict:
+    """:func:`build_table` of a lexicon, from ``$TPADSL_CACHE`` (default ``~/.cache/tpadsl``) when
+    it was built before for the same lexicon; WordNet is loaded only to build it."""
+    import hashlib
+    import json
+    import os
+    lex = {k: (sorted(v.items()) if isinstance(v, dict) else v) for k, v in sorted(lexicon.ir.get("lexicon", {}).items())}
+    digest = hashlib.sha256(json.dumps([TABLE_VERSION, lex], sort_keys=True, default=str).encode()).hexdigest()[:20]
+    root = Path(os.environ.get("TPADSL_CACHE") or Path.home() / ".cache" / "tpadsl")
+    path = root / f"synonyms-{digest}.json"
+    try:
+        data = json.loads(path.read_text())
+        if data.get("version") == TABLE_VERSION:
+            return data
+    except (OSError, ValueError):
+        pass
+    data = build_table(lexicon, shared_wordnet())
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(data))
+        os.replace(tmp, path)
+    except OSError:        # a read-only home: the table is rebuilt next time
+        pass
+    return data
