@@ -147,27 +147,12 @@ class Realiser:
                 out.append(p)
             return join(out)
 
-        letters = ["P"] if front else []
-        if passive:
-            o_np = phrases(objs, "with" if mid is None else False)
-            vg = self.verb_group(rng, tense=tense, passive=True, plural=len(objs) > 1, mid=mid, word=word)
-            s_np = phrase(sm.subject, not rel_ids and not end_p)
-            r_np = phrases(rel_ids, not end_p) if rel_ids else []
-            if o_np is None or s_np is None or r_np is None:
-                return None
-            body = o_np + vg + final + [Piece(text="by")] + s_np
-            letters += ["O", "V", "S"] + (["O"] if rel_ids else [])
-        else:
-            s_np = phrase(sm.subject, "with" if mid is None else False)
-            vg = self.verb_group(rng, tense=tense, passive=patient, mid=mid, word=word)
-            o_np = phrases(objs, not final and not rel_ids and not end_p) if objs else []
-            r_np = phrases(rel_ids, not end_p) if rel_ids else []
-            if s_np is None or o_np is None or r_np is None:
-                return None
-            body = s_np + vg + o_np + final
-            letters += ["S", "V"] + (["O"] if objs or rel_ids else [])
-        if rel_ids:
-            body += [word_piece(sm, sm.relation, pick_word(rng, sm.relation))] + r_np
+        got = self._body(rng, tense=tense, passive=passive, patient=patient, word=word, mid=mid, final=final,
+                         rel_ids=rel_ids, end_p=end_p, phrase=phrase, phrases=phrases)
+        if got is None:
+            return None
+        body, letters = got
+        letters = (["P"] if front else []) + letters
         if front:
             pieces = prep + [Piece(text=",", punct=True)] + body
         else:
@@ -179,6 +164,33 @@ class Realiser:
         structure = "".join(x for i, x in enumerate(letters) if i == 0 or letters[i - 1] != x)
         return Template(pieces=pieces, structure=structure, tense=tense,
                         voice="passive" if passive or patient else "active")
+
+    def _body(self, rng, *, tense, passive, patient, word, mid, final, rel_ids, end_p, phrase, phrases):
+        """The clause without its environment phrases: (pieces, component letters)."""
+        sm = self.sm
+        objs = list(sm.objects_of_verb)
+        if passive:
+            o_np = phrases(objs, "with" if mid is None else False)
+            vg = self.verb_group(rng, tense=tense, passive=True, plural=len(objs) > 1, mid=mid, word=word)
+            s_np = phrase(sm.subject, not rel_ids and not end_p)
+            r_np = phrases(rel_ids, not end_p) if rel_ids else []
+            if o_np is None or s_np is None or r_np is None:
+                return None
+            return o_np + vg + final + [Piece(text="by")] + s_np + self._relation(rng, r_np), \
+                ["O", "V", "S"] + (["O"] if rel_ids else [])
+        s_np = phrase(sm.subject, "with" if mid is None else False)
+        vg = self.verb_group(rng, tense=tense, passive=patient, mid=mid, word=word)
+        o_np = phrases(objs, not final and not rel_ids and not end_p) if objs else []
+        r_np = phrases(rel_ids, not end_p) if rel_ids else []
+        if s_np is None or o_np is None or r_np is None:
+            return None
+        return s_np + vg + o_np + final + self._relation(rng, r_np), ["S", "V"] + (["O"] if objs or rel_ids else [])
+
+    def _relation(self, rng, r_np: list) -> list:
+        """The relation word and its objects ("towards a cylinder"), or nothing."""
+        if not r_np:
+            return []
+        return [word_piece(self.sm, self.sm.relation, pick_word(rng, self.sm.relation))] + r_np
 
     # ---- sub-sentences ----------------------------------------------------------------------------
     def _follow_up(self, rng, said: dict, tense: str, np_id: int) -> list:
