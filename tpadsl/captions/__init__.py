@@ -35,7 +35,7 @@ class CaptionConfig:
     synonyms: bool = True
     synonym_rate: float = 0.4          # probability that each eligible word is replaced
     filter: bool = True
-    threshold: float = 0.85
+    threshold: float = 0.65            # calibrated: bench/synonym_eval.py
     conceptnet: str | None = None      # path of a local ConceptNet assertions file
     attempts_per_caption: int = 6      # template draws per requested caption (for distinct ones)
     paraphrasers: tuple = field(default=())   # specs, see backtranslate.load_paraphraser
@@ -45,8 +45,11 @@ class CaptionConfig:
                 "threshold": self.threshold, "conceptnet": self.conceptnet, "paraphrasers": list(self.paraphrasers)}
 
 
-def caption_rng(scene: dict) -> np.random.Generator:
-    """The caption stream of a scene: depends only on the scene's seed and index."""
+def caption_rng(scene) -> np.random.Generator:
+    """The caption stream of a scene (a :class:`tpadsl.scene.Scene` or its dict): depends only on
+    the scene's seed and index."""
+    from ..scene import scene_dict
+    scene = scene_dict(scene)
     try:
         seed, index = int(scene["seed"]), int(scene["index"])
     except (KeyError, TypeError, ValueError) as e:
@@ -72,11 +75,14 @@ class Captioner:
     @property
     def substituter(self):
         if self._substituter is None and self.config.synonyms:
-            from .synonyms import Substituter, SynonymsConceptNet, SynonymsWordNet
-            sources = [SynonymsWordNet()]
-            if self.config.conceptnet:
-                sources.append(SynonymsConceptNet(self.config.conceptnet))
-            self._substituter = Substituter(sources, rate=self.config.synonym_rate)
+            from .synonyms import Substituter, SynonymsConceptNet, cached_table, shared_wordnet
+            if self.config.conceptnet:      # ConceptNet words join WordNet's: no cached table
+                sources = [shared_wordnet(), SynonymsConceptNet(self.config.conceptnet)]
+                table = None
+            else:                           # WordNet's candidates for every lexicon word, cached
+                sources, table = [], cached_table(self.lexicon)["candidates"]
+            self._substituter = Substituter(sources, rate=self.config.synonym_rate,
+                                            word_labels=self.lexicon.word_labels(), table=table)
         return self._substituter
 
     @property
@@ -100,22 +106,23 @@ class Captioner:
         """Lexicon verbs with no intransitive WordNet frame (empty when WordNet is not installed)."""
         if self._patient is None:
             try:
-                from .synonyms import SynonymsWordNet
-                wn = SynonymsWordNet()
+                from .synonyms import cached_table
+                self._patient = frozenset(cached_table(self.lexicon)["patient"])
             except CaptionError:
                 self._patient = frozenset()
-            else:
-                self._patient = frozenset(w for ws in self.lexicon.verbs.values() for w in ws if wn.transitive_only(w))
         return self._patient
 
     # ---- captioning ------------------------------------------------------------------------------
     def templates(self, scene: dict, *, rng: np.random.Generator, n: int | None = None) -> list:
         """Up to n distinct sentence templates of a scene: (template, text, spans)."""
+        from ..scene import scene_dict
         n = n or self.config.n
-        realiser = Realiser(self.lexicon.scene_model(scene), patient_verbs=self.patient_verbs)
+        realiser = Realiser(self.lexicon.scene_model(scene_dict(scene)), patient_verbs=self.patient_verbs)
         out, seen = [], set()
         for _ in range(n * self.config.attempts_per_caption):
             t = realiser.sample(rng)
+            if t is None:           # this draw could not single out an object: draw again
+                continue
             text, spans = render(t.pieces)
             if text not in seen:
                 seen.add(text)
@@ -143,7 +150,10 @@ class Captioner:
                 else:
                     pieces, subs = sub.substitute(t, s_rng)
                     if subs:
-                        vtext, vspans = render(pieces)
+                        starts: list = []
+                        vtext, vspans = render(pieces, starts_out=starts)
+                        for sub in subs:
+                            sub["start"] = starts[sub["index"]]
                         pending.append((k, rec, vtext, vspans, subs))
                     else:
                         rec["provenance"].append({"stage": "synonyms", "substitutions": [], "text": text})
@@ -154,15 +164,11 @@ class Captioner:
         return records
 
     def _filter(self, pending: list) -> None:
-        """Score substituted captions. Each scene's sentences are encoded as one batch of their own,
-        so a scene's scores (and captions) do not depend on which other scenes are captioned with it."""
+        """Score substituted captions: one batch over all the captions and scenes of the call."""
         sim = self.similarity
         scores = None
         if sim and pending:
-            scores = []
-            for k in dict.fromkeys(p[0] for p in pending):
-                mine = [p for p in pending if p[0] == k]
-                scores.extend(sim.similarity([p[1]["text"] for p in mine], [p[2] for p in mine]).tolist())
+            scores = sim.similarity([p[1]["text"] for p in pending], [p[2] for p in pending]).tolist()
         for k, (_, rec, vtext, vspans, subs) in enumerate(pending):
             stage = {"stage": "synonyms", "text": vtext, "substitutions": subs}
             if scores is None:
@@ -193,8 +199,10 @@ def describe(scene: dict, *, ir: dict, rng: np.random.Generator, config: Caption
     return Captioner(ir, config=config).describe(scene, rng=rng)
 
 
-def captions_document(scene: dict, captions: list, *, config: CaptionConfig, ir_hash: str | None = None) -> dict:
-    """The `captions.json` record of one scene."""
+def captions_document(scene, captions: list, *, config: CaptionConfig, ir_hash: str | None = None) -> dict:
+    """The `captions.json` record of one scene (a :class:`tpadsl.scene.Scene` or its dict)."""
+    from ..scene import scene_dict
+    scene = scene_dict(scene)
     return {"format": CAPTIONS_FORMAT, "format_version": CAPTIONS_FORMAT_VERSION,
             "scene": {"seed": scene.get("seed"), "index": scene.get("index"),
                       "ir_hash": ir_hash or (scene.get("ir") or {}).get("hash")},
