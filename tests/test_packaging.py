@@ -27,9 +27,10 @@ def test_one_python_range_for_every_distribution():
 
 
 def test_the_documented_extras_exist():
-    assert {"captions", "assets", "mpm", "render", "test", "all"} <= set(EXTRAS)
-    every = {Requirement(r).name for name in ("captions", "assets", "mpm", "render", "test") for r in EXTRAS[name]}
-    assert EXTRAS["all"] == ["tpadsl[captions,assets,mpm,render,test]"] and every
+    assert {"captions", "assets", "mpm", "render", "pipeline", "test", "all"} <= set(EXTRAS)
+    every = {Requirement(r).name for name in ("captions", "assets", "mpm", "render", "pipeline", "test")
+             for r in EXTRAS[name]}
+    assert EXTRAS["all"] == ["tpadsl[captions,assets,mpm,render,pipeline,test]"] and every
 
 
 def test_hooks_carry_no_pins_pip_could_install():
@@ -41,7 +42,7 @@ def test_hooks_carry_no_pins_pip_could_install():
             assert not any(f" {n}==" in ln or f'"{n}==' in ln for n in names), f"{hook.name}: {ln.strip()}"
 
 
-@pytest.mark.parametrize("extra", ["captions", "assets", "mpm", "render", "test"])
+@pytest.mark.parametrize("extra", ["captions", "assets", "mpm", "render", "pipeline", "test"])
 def test_installed_versions_match_the_extras(extra):
     """The environment the tests run in is the one the extras describe (missing ones skip)."""
     wrong = []

@@ -11,7 +11,7 @@ so it is refused with the offending path instead of giving a garbage result.
 from __future__ import annotations
 
 from .errors import SceneFormatError
-from .limits import (MAX_COORDINATE, MAX_FPS, MAX_SCENE_OBJECTS, MAX_SIZE, MAX_SPEED, MAX_TOTAL_FRAMES)
+from .limits import (MAX_ABS_VALUE, MAX_COORDINATE, MAX_FPS, MAX_SCENE_OBJECTS, MAX_SIZE, MAX_SPEED, MAX_TOTAL_FRAMES)
 
 
 def _num(x) -> bool:
@@ -60,6 +60,7 @@ def _check_tree(tree: dict, source: str) -> None:
         for attr, feats in (node.get("attributes") or {}).items():
             for name, f in feats.items():
                 v, at = f["value"], f"{where}/attributes/{attr}/{name}/value"
+                _vec(v, source, at, -MAX_ABS_VALUE, MAX_ABS_VALUE, f"{attr}.{name}")   # the schema's bound
                 if name == "total_frames":
                     if not (_num(v) and v == int(v) and 1 <= v <= MAX_TOTAL_FRAMES):
                         _bad(source, at, f"total_frames must be an integer in [1, {MAX_TOTAL_FRAMES}], got {v!r}")

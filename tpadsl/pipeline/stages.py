@@ -37,9 +37,18 @@ class _Skip(Exception):
     pass
 
 
+def _find_node(tree: dict, node_id) -> dict | None:
+    stack = [tree]
+    while node_id is not None and stack:
+        n = stack.pop()
+        if n.get("id") == node_id:
+            return n
+        stack.extend(n.get("children", ()))
+    return None
+
+
 def scene_fps(scene: dict) -> float:
     """The scene's Env Temporal fps (24 when the grammar gives none)."""
-    from ..scene import _find_node
     env = _find_node(scene.get("tree") or {}, scene.get("environment")) or {}
     f = ((env.get("attributes") or {}).get("Temporal") or {}).get("fps") or {}
     try:
