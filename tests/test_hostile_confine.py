@@ -141,3 +141,8 @@ def test_packaged_grammar_still_imports(tmp_path):
     main = tmp_path / "ext.tpa"
     main.write_text((ROOT / "examples" / "honey_bounce.tpa").read_text(encoding="utf-8"), encoding="utf-8")
     compile_file(main)
+
+
+def test_error_quotes_read_with_the_source_limit():
+    from tpadsl import files, limits
+    assert files._QUOTE_LIMIT == limits.MAX_SOURCE_BYTES

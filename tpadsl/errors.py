@@ -67,11 +67,21 @@ def _excerpt(line: str, col: int) -> tuple[str, int]:
         col - start + (3 if start else 0)
 
 
+_SOURCE_READER = None
+"""How render() reads a .tpa file it was not given (set by :mod:`tpadsl.files`: regular files
+only, size-capped); None reads nothing."""
+
+
+def set_source_reader(reader) -> None:
+    global _SOURCE_READER
+    _SOURCE_READER = reader
+
+
 def _read_source(path: str) -> str | None:
-    from .files import read_text
-    from .limits import MAX_SOURCE_BYTES
+    if _SOURCE_READER is None:
+        return None
     try:
-        return read_text(path, limit=MAX_SOURCE_BYTES, what="grammar file")
+        return _SOURCE_READER(path)
     except TpaError:
         return None
 

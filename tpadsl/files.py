@@ -18,7 +18,7 @@ import shutil
 import stat
 from pathlib import Path
 
-from .errors import TpaError
+from .errors import TpaError, set_source_reader
 
 # Pseudo file systems whose entries look like regular files (size 0) but are not documents.
 _PSEUDO_ROOTS = ("/proc", "/sys", "/dev")
@@ -169,3 +169,11 @@ def clean_temporaries(directory, *, only_dead: bool = True, patterns=(_TMP_RE,))
 ENV_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
                         errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.ENOENT, errno.EMFILE})
 """``errno`` values that mean the environment (disk, permissions, paths), not the program, failed."""
+
+
+def _quote_reader(path: str) -> str:
+    return read_text(path, limit=_QUOTE_LIMIT, what="grammar file")
+
+
+_QUOTE_LIMIT = 1 << 20   # MAX_SOURCE_BYTES (tpadsl.limits imports errors, which may not import it back)
+set_source_reader(_quote_reader)

@@ -28,8 +28,8 @@ def _vec(v, source, where, lo, hi, what, *, positive=False):
         if not _num(x):
             continue            # "inf" bounds and strings are the schema's business
         if (positive and not x > 0) or not lo <= x <= hi:
-            rng = f"(0, {hi:g}]" if positive else f"[{lo:g}, {hi:g}]"
-            _bad(source, where, f"{what} {x!r} is outside {rng}")
+            rng = f"must be positive and at most {hi:g}" if positive else f"is outside [{lo:g}, {hi:g}]"
+            _bad(source, where, f"{what} {x!r} {rng}")
 
 
 def check_scene_bounds(scene: dict, *, source: str = "<scene>") -> None:
@@ -62,9 +62,10 @@ def _check_tree(tree: dict, source: str) -> None:
                 v, at = f["value"], f"{where}/attributes/{attr}/{name}/value"
                 if name == "total_frames":
                     if not (_num(v) and v == int(v) and 1 <= v <= MAX_TOTAL_FRAMES):
-                        _bad(source, at, f"total_frames must be an integer in [1, {MAX_TOTAL_FRAMES}], got {v!r}")
+                        _bad(source, at, f"{attr}.total_frames must be an integer in [1, {MAX_TOTAL_FRAMES}], "
+                                         f"got {v!r}")
                 elif name == "fps":
-                    _vec(v, source, at, 0, MAX_FPS, "fps", positive=True)
+                    _vec(v, source, at, 0, MAX_FPS, f"{attr}.fps", positive=True)
                 elif name == "size":
-                    _vec(v, source, at, 0, MAX_SIZE, "size", positive=True)
+                    _vec(v, source, at, 0, MAX_SIZE, f"{attr}.size", positive=True)
         todo += [(c, f"{where}/children/{i}") for i, c in enumerate(node["children"])]

@@ -52,7 +52,8 @@ def _die_with_parent(parent: int) -> None:
         os._exit(0)
 
 
-def init_worker(ir: dict, source, output, max_attempts, captions=None, lock_fd=None, parent=None):
+def init_worker(ir: dict, source, output, max_attempts, captions=None, writers=(None, None), lock_fd=None,
+                parent=None):
     from .compiler import Program
     from .sampler import Sampler
     if parent is not None:
@@ -64,6 +65,7 @@ def init_worker(ir: dict, source, output, max_attempts, captions=None, lock_fd=N
     _WORKER["sampler"] = Sampler(prog, source=source, max_attempts=max_attempts)
     _WORKER["output"] = Path(output) if output else None
     _WORKER["captions"] = (prog.ir, prog.hash, captions) if captions is not None else None
+    _WORKER["write_captions"], _WORKER["captions_name"] = writers
     _WORKER["parent"] = parent
 
 
@@ -82,8 +84,7 @@ def _complete(out: Path, i: int) -> bool:
     if not (out / scene_filename(i)).is_file():
         return False
     if _WORKER.get("captions") is not None:
-        from .workflow import captions_filename
-        return (out / captions_filename(i)).is_file()
+        return (out / _WORKER["captions_name"](i)).is_file()
     return True
 
 
@@ -119,8 +120,7 @@ def run_chunk(args):
             try:
                 _write(out, scene_filename(i), text)
                 if _WORKER.get("captions") is not None:
-                    from .workflow import write_scene_captions
-                    write_scene_captions(*_WORKER["captions"], scene, out)
+                    _WORKER["write_captions"](*_WORKER["captions"], scene, out)
             except OutputWriteError as e:
                 return written, skipped, models, failed, texts, e.message
         written += 1
@@ -176,10 +176,11 @@ def _run_all(tasks, totals: _Totals, workers: int, initargs: tuple) -> None:
 
 
 def sample_many(program, *, source, seed, start, count, output=None, workers=1, max_attempts=None,
-                progress=False, captions=None, emit=None, overwrite=False) -> dict:
+                progress=False, captions=None, emit=None, overwrite=False, caption_writers=(None, None)) -> dict:
     """Sample scenes start .. start+count-1 of ``seed``; write them to ``output`` (a directory, see
-    :mod:`tpadsl.outdir`) or pass each scene's text to ``emit`` (default: stdout). Returns the
-    report the manifest holds."""
+    :mod:`tpadsl.outdir`) or pass each scene's text to ``emit`` (default: stdout). With
+    ``captions``, ``caption_writers`` = (write(ir, hash, config, scene, dir), filename(index)).
+    Returns the report the manifest holds."""
     from .limits import MAX_ATTEMPTS as CAP, check_int, max_workers
     from .outdir import OutputDir
     from .sampler import MAX_ATTEMPTS
@@ -187,7 +188,7 @@ def sample_many(program, *, source, seed, start, count, output=None, workers=1, 
     workers = min(check_int("workers", workers, 1, max_workers()), max(1, -(-count // CHUNK)))
     totals = _Totals(count, progress, emit or sys.stdout.write)
     tasks = ((seed, a, b) for a, b in chunks(start, count))
-    initargs = (program.ir, source, output, max_attempts, captions)
+    initargs = (program.ir, source, output, max_attempts, captions, caption_writers)
 
     def report() -> dict:
         return {"seed": seed, "start": start, "count": count, "written": totals.written,

@@ -94,7 +94,8 @@ def sample_many(program: Program, *, source, seed, start, count, output=None, wo
     dynamic models drawn)."""
     from .streaming import sample_many as stream
     return stream(program, source=source, seed=seed, start=start, count=count, output=output, workers=workers,
-                  max_attempts=max_attempts, progress=progress, captions=captions, emit=emit, overwrite=overwrite)
+                  max_attempts=max_attempts, progress=progress, captions=captions, emit=emit, overwrite=overwrite,
+                  caption_writers=(write_scene_captions, captions_filename))
 
 
 # ---- captions ------------------------------------------------------------------------------
