@@ -15,7 +15,6 @@ import os
 import re
 import secrets
 import shutil
-import stat
 from pathlib import Path
 
 from .errors import TpaError

@@ -16,15 +16,12 @@
 
 from __future__ import annotations
 
-import errno
-import fcntl
 import json
 import os
 import re
-import socket
-import time
 from pathlib import Path
 
+from . import dirlock
 from .errors import TpaError
 from .files import clean_temporaries, read_text, write_atomic
 from .limits import MAX_JSON_BYTES
@@ -89,46 +86,12 @@ class OutputDir:
             raise OutputDirError(f"output directory {p} is not writable")
 
     def _lock(self) -> None:
-        lock = self.path / LOCK_NAME
-        for _ in range(20):
-            try:
-                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-            except OSError as exc:
-                raise _os_error(lock, exc, "create lock file") from None
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as exc:
-                holder = os.read(fd, 4096).decode("utf-8", "replace").split()
-                os.close(fd)
-                if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                    raise _os_error(lock, exc, "lock") from None
-                pid = holder[0] if holder else "?"
-                raise OutputDirError(f"output directory {self.path} is in use by another tpadsl run "
-                                     f"(pid {pid}, lock {lock})",
-                                     hint="wait for it to finish, or choose another directory") from None
-            try:
-                same = os.fstat(fd).st_ino == os.stat(lock).st_ino
-            except FileNotFoundError:
-                same = False
-            if not same:        # the holder removed the file while we waited: lock the new one
-                os.close(fd)
-                continue
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()} {socket.gethostname()} {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n"
-                     .encode())
-            self.lock_fd = fd
-            return
-        raise OutputDirError(f"cannot lock {lock}: it keeps changing")
+        self.lock_fd = dirlock.acquire(self.path / LOCK_NAME, error=OutputDirError,
+                                       busy=f"output directory {self.path} is in use by another tpadsl run")
 
     def release(self) -> None:
         """Drop the lock (removing the lock file first, so that a waiting run re-checks it)."""
-        if self.lock_fd is None:
-            return
-        try:
-            os.unlink(self.path / LOCK_NAME)
-        except OSError:
-            pass
-        os.close(self.lock_fd)
+        dirlock.release(self.path / LOCK_NAME, self.lock_fd)
         self.lock_fd = None
 
     # -- what is there ---------------------------------------------------------------------------

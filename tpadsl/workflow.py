@@ -8,7 +8,6 @@ Messages go to the ``tpadsl`` logger (:func:`log_to` sends them to a stream).
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import shutil
 import sys
@@ -20,7 +19,7 @@ from .compiler import Program, compile_file
 from .errors import SceneFormatError, TpaError
 from .sampler import Sampler
 from .captions.writer import write_scene_captions  # noqa: F401  (part of the workflow API)
-from .scene import Scene, captions_filename, dumps, scene_filename, write_atomic
+from .scene import Scene, dumps, scene_filename, write_atomic
 
 log = logging.getLogger(__name__)
 

@@ -20,15 +20,13 @@ dies, so a killed run's lock never blocks the next.
 from __future__ import annotations
 
 import errno
-import fcntl
 import json
 import os
 import secrets
 import shutil
-import socket
-import time
 from pathlib import Path
 
+from .. import dirlock
 from ..errors import TpaError
 from .config import identity_hash
 
@@ -83,27 +81,13 @@ class Dataset:
         self.release()
 
     def _lock(self) -> None:
-        lock = self.path / LOCK
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as e:
-            holder = os.read(fd, 200).decode("utf-8", "replace").split()
-            os.close(fd)
-            if e.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise DatasetError(f"cannot lock {lock}: {e.strerror or e}") from None
-            raise DatasetError(f"dataset {self.path} is in use by another tpadsl run (pid "
-                               f"{holder[0] if holder else '?'}); two runs never share a dataset",
-                               hint="wait for it to finish, or choose another directory") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()} {socket.gethostname()} {time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}\n"
-                 .encode())
-        self._fd = fd
+        self._fd = dirlock.acquire(self.path / LOCK, error=DatasetError,
+                                   busy=f"dataset {self.path} is in use by another tpadsl run; "
+                                        "two runs never share a dataset")
 
     def release(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        dirlock.release(self.path / LOCK, self._fd)
+        self._fd = None
 
     # -- identity ----------------------------------------------------------------------------
     def claim(self, ident: dict) -> None:
