@@ -70,7 +70,10 @@ def test_lexicon_file_is_importable_and_captions_use_it(vocab, tmp_path):
     g = tmp_path / "g.tpa"
     g.write_text('import "tpa_net.tpa"\nimport "thingi10k_nouns.tpa"\ngrammar meshes version "1.0"\n'
                  'extend feature Object.Shape.shape {\n'
-                 '  Thingi @50 ~ choice("thingi10k:100", "thingi10k:103")\n}\n')
+                 '  Thingi @50 ~ choice("thingi10k:100", "thingi10k:103")\n}\n'
+                 # a new shape needs its true extents (`tpadsl assets extents thingi10k:100 ...` measures
+                 # them where the meshes are; here: made-up ones, the geometry is not fetched)
+                 'extend table shape_extents {\n  "thingi10k:100": [1, 0.4, 1]\n  "thingi10k:103": [0.8, 1, 0.6]\n}\n')
     try:
         prog = compile_file(g)
     except Exception as e:       # the extension syntax belongs to the core; the lexicon import is ours

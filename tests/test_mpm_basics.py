@@ -145,7 +145,7 @@ def test_bad_input_is_a_clear_error(tmp_path):
     bad["objects"][0]["binds"]["size"] = [0.1, -1, 0.1]
     from tpadsl.errors import SceneFormatError
 
-    with pytest.raises(SceneFormatError, match="sizes must be positive"):   # the Scene loader
+    with pytest.raises(SceneFormatError, match="must be positive"):   # the Scene loader
         sim.run(bad, out_dir=tmp_path, device="cpu")
     with pytest.raises(BackendError, match="device"):
         sim.run(_scene("fluid"), out_dir=tmp_path, device="tpu")

@@ -7,9 +7,10 @@
 set -euo pipefail
 VENV=${VENV:?VENV not set}
 PY="$VENV/bin/python"
-if ! "$PY" -c "from importlib.metadata import version; v = version('pyarrow'); assert int(v.split('.')[0]) >= 21" \
-    >/dev/null 2>&1; then
+# (pip's resolver, following datasets, installs the newest pyarrow, which does not import with numpy 1.x:
+# what counts is that pyarrow and datasets import, not the version.)
+if ! "$PY" -c "import pyarrow, datasets" >/dev/null 2>&1; then
   "$PY" -m pip install -q --disable-pip-version-check "numpy<2" "pyarrow>=21,<22" 2>&1 \
     | grep -v -e "^WARNING: Location" -e "dependency resolver" -e "requires pyarrow" || true
-  "$PY" -c "import pyarrow" || { echo "setup: pyarrow does not import" >&2; exit 1; }
+  "$PY" -c "import pyarrow, datasets" || { echo "setup: pyarrow or datasets does not import" >&2; exit 1; }
 fi
