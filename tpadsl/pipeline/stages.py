@@ -37,6 +37,22 @@ class _Skip(Exception):
     pass
 
 
+def _with_options(sim, opts: dict, family: str):
+    """``sim``'s class made again with the options of ``simulate.*`` that it takes: the settings
+    apply to every family, and one family's option (MPM's ``resolution``) is not another's; those
+    it does not take are logged in the dataset's run.log."""
+    import inspect
+    params = inspect.signature(type(sim)).parameters
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return type(sim)(**opts)
+    keep = {k: v for k, v in opts.items() if k in params}
+    dropped = sorted(set(opts) - set(keep))
+    if dropped:
+        logging.getLogger("tpadsl.pipeline").info("simulate options %s do not apply to %s (family %s)",
+                                                  ", ".join(dropped), type(sim).__name__, family)
+    return type(sim)(**keep)
+
+
 def _find_node(tree: dict, node_id) -> dict | None:
     stack = [tree]
     while node_id is not None and stack:
@@ -93,7 +109,8 @@ class SceneBuilder:
             opts = {**self.cfg["simulate"]["options"], "duration": duration}
             name = self.cfg["simulate"]["backend"]
             try:
-                sim = load_backend(name, **opts) if name else find_simulator(family, **opts)
+                sim = load_backend(name, duration=duration) if name else find_simulator(family, duration=duration)
+                sim = _with_options(sim, opts, family)
                 sim.prepare(cache_dir=cache_dir("sim"), device=self.cfg["device"])
             except BackendError as e:
                 raise _Skip(f"no usable simulator of family '{family}': {e.message}") from None
