@@ -51,3 +51,17 @@ def test_broken_ir_is_rejected(edit, validator, monkeypatch):
     bad = copy.deepcopy(doc)
     edit(bad)
     assert list(validator.iter_errors(bad))
+
+
+def test_a_malformed_ir_file_is_bad_input_not_a_crash(tmp_path, monkeypatch):
+    """An IR file is input: one edited into the wrong shape, its hash recomputed so that it looks
+    unedited, is refused with the schema's complaint (exit 1), never an internal error (exit 3)."""
+    from tpadsl.cli import main
+    from tpadsl.compiler.program import ir_hash
+    monkeypatch.chdir(ROOT)
+    doc = json.loads(compile_file("grammar/tpa_net.tpa").to_json())
+    doc["nodes"]["TargetObj"]["features"][0]["labels"] = "not a list"
+    doc["hash"] = ir_hash(doc)
+    bad = tmp_path / "ir.json"
+    bad.write_text(json.dumps(doc), encoding="utf-8")
+    assert main(["sample", str(bad), "-n", "1", "-o", str(tmp_path / "out"), "-q"]) == 1

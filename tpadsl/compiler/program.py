@@ -30,11 +30,34 @@ class Program:
             raise SceneFormatError("not a tpadsl IR file")
         if ir.get("ir_version") != IR_VERSION:
             raise SceneFormatError(f"IR version {ir.get('ir_version')} is not supported (this tool reads {IR_VERSION})")
+        check_ir_schema(ir)
         ir = decode_ir(ir)
         h = ir_hash(ir)
         if ir.get("hash") != h:
             raise SceneFormatError("IR content hash does not match: the file was edited or is corrupt")
         return cls(ir=ir, hash=h)
+
+
+_IR_VALIDATOR = None
+
+
+def check_ir_schema(ir: dict) -> None:
+    """Raise :class:`SceneFormatError` when an IR file does not match the shipped schema
+    (``tpadsl/schemas/ir.schema.json``): an IR read from a file is input, and its content hash only
+    says it is unedited, not that it is well formed."""
+    global _IR_VALIDATOR
+    if _IR_VALIDATOR is None:
+        from importlib import resources
+        import jsonschema
+        schema = json.loads(resources.files("tpadsl.schemas").joinpath("ir.schema.json").read_text("utf-8"))
+        _IR_VALIDATOR = jsonschema.Draft202012Validator(schema)
+    try:
+        err = next(iter(sorted(_IR_VALIDATOR.iter_errors(ir), key=lambda e: [str(p) for p in e.path])), None)
+    except RecursionError:
+        raise SceneFormatError("invalid IR: nested too deeply") from None
+    if err is not None:
+        where = "/".join(str(p) for p in err.path) or "(top level)"
+        raise SceneFormatError(f"invalid IR at {where}: {err.message[:300]}")
 
 
 def encode_nonfinite(v):
