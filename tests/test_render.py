@@ -517,6 +517,6 @@ def test_mpm_surfaces_take_their_objects_look_and_id(tmp_path, base_scene):
     assert objs["TargetObj_1"]["draw"] and not objs["TargetObj_1_surface"]["draw"]
     assert objs["TargetObj_0_surface"]["segmentation_id"] == objs["TargetObj_0"]["segmentation_id"]
     assert objs["TargetObj_0_surface"]["look"] == "water"
-    from tpadsl_blender.renderer import _segmentation
+    from tpadsl_blender.jobdata import _segmentation
     assert [i["object"] for i in _segmentation(job)["instances"]] == \
         [None, "TargetObj_0", "TargetObj_1", None]
