@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .solver import sdf_distance
+from .boundaries import sdf_distance
 
 # scene shape symbol -> analytic SDF; generated meshes are approximated by their primitive
 SHAPE_SDF = {

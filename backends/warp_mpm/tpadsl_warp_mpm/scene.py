@@ -17,7 +17,7 @@ import numpy as np
 from tpadsl.backends import BackendError
 
 from .materials import MaterialKind, MaterialSpec, material_from_features
-from .solver import Collider, Walls
+from .boundaries import Collider, Walls
 
 if TYPE_CHECKING:
     from tpadsl.scene import Scene

@@ -9,7 +9,7 @@ import warnings
 
 import numpy as np
 
-from .solver import init_warp
+from .boundaries import init_warp
 
 
 def _marching_cubes(field: np.ndarray | object, threshold: float, lower, upper, device: str):
