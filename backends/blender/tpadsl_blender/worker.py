@@ -31,9 +31,9 @@ import numpy as np
 
 from tpadsl.simresult import MeshFrame, ObjectKind, SimResult
 
-from .plan import points_to_blender, to_blender, vectors_from_blender
-
-_BG_DEPTH = 1e9   # Blender writes ~1e10 on background
+from .passes import annotations, instance_stats, read_exr
+from .settings import _set_engine, configure
+from .plan import points_to_blender, to_blender
 
 
 # ---- geometry -----------------------------------------------------------------------------
@@ -238,152 +238,7 @@ def build_cameras(bpy, job: dict[str, Any]) -> list[Any]:
     return cams
 
 
-# ---- settings -----------------------------------------------------------------------------
-
-
-def _use_gpu(bpy, device: str) -> bool:
-    if not device.startswith("cuda"):
-        return False
-    try:
-        prefs = bpy.context.preferences.addons["cycles"].preferences
-        for kind in ("OPTIX", "CUDA"):
-            try:
-                prefs.compute_device_type = kind
-            except TypeError:
-                continue
-            prefs.get_devices()
-            gpus = [d for d in prefs.devices if d.type == kind]
-            if gpus:
-                index = int(device.partition(":")[2] or -1)
-                for i, d in enumerate(gpus):
-                    d.use = index < 0 or i == index
-                return True
-    except Exception:  # noqa: BLE001 - no usable GPU: fall back to the CPU
-        return False
-    return False
-
-
-def configure(bpy, job: dict[str, Any]) -> dict[str, Any]:
-    scene = bpy.context.scene
-    w, h = job["resolution"]
-    r = scene.render
-    r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
-    r.film_transparent = False
-    r.use_motion_blur = False
-    if job["threads"]:
-        r.threads_mode, r.threads = "FIXED", job["threads"]
-    scene.frame_start, scene.frame_end = 0, max(job["frames"])
-    scene.view_settings.view_transform = "AgX"
-    c = scene.cycles
-    c.device = "GPU" if _use_gpu(bpy, job["device"]) else "CPU"
-    c.samples = job["samples"]
-    c.use_adaptive_sampling = True
-    c.adaptive_threshold = 0.05
-    c.adaptive_min_samples = 2
-    # water needs in + out of every sheet it overlaps (thin sheets went black at 4 bounces)
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 8, 1, 2
-    c.transmission_bounces, c.transparent_max_bounces, c.volume_bounces = 8, 8, 0
-    c.caustics_reflective = c.caustics_refractive = False
-    c.sample_clamp_indirect = 2.0     # no fireflies from glass and water at a few samples
-    c.use_denoising = job["denoise"]
-    c.denoiser = "OPENIMAGEDENOISE"
-    c.denoising_input_passes = "RGB_ALBEDO_NORMAL"
-    c.denoising_prefilter = "FAST"
-    c.seed = job.get("seed", 0)
-    r.use_persistent_data = True
-    vl = scene.view_layers[0]
-    data = [p for p in job["passes"] if p != "rgb"]
-    vl.use_pass_z = "depth" in data or "normal" in data    # normals: zero where nothing is hit
-    vl.use_pass_normal = "normal" in data
-    vl.use_pass_vector = False
-    vl.use_pass_object_index = "segmentation" in data
-    if "flow" in data:
-        from .flow import AOV_COVER, AOV_NEXT, AOV_PREV
-
-        for name, kind in ((AOV_NEXT, "COLOR"), (AOV_PREV, "COLOR"), (AOV_COVER, "VALUE")):
-            aov = vl.aovs.add()
-            aov.name, aov.type = name, kind
-    scene.display.shading.light = "STUDIO"
-    scene.display.shading.color_type = "MATERIAL"
-    return {"cycles_device": c.device, "data_passes": data}
-
-
-def _set_engine(bpy, engine: str, job: dict[str, Any], *, data_only: bool = False) -> None:
-    scene = bpy.context.scene
-    if engine == "cycles":
-        scene.render.engine = "CYCLES"
-        scene.cycles.samples = 1 if data_only else job["samples"]
-        scene.cycles.use_denoising = False if data_only else job["denoise"]
-    elif engine == "workbench":
-        scene.render.engine = "BLENDER_WORKBENCH"
-    else:
-        try:
-            scene.render.engine = "BLENDER_EEVEE"
-        except TypeError:
-            scene.render.engine = "BLENDER_EEVEE_NEXT"
-        if hasattr(scene, "eevee"):
-            scene.eevee.taa_render_samples = job["samples"]
-
-
-# ---- passes -------------------------------------------------------------------------------
-
-
-def read_exr(path: Path) -> dict[str, np.ndarray]:
-    """Passes of a Blender multilayer EXR by name (``Depth``, ``Normal``, ``Vector``,
-    ``Object Index``): arrays (H, W) or (H, W, C), top row first."""
-    import OpenEXR
-
-    out: dict[str, np.ndarray] = {}
-    with OpenEXR.File(str(path), separate_channels=True) as f:
-        for part in f.parts:
-            for name, ch in part.channels.items():
-                layer, _, rest = name.partition(".")
-                pas, _, comp = rest.rpartition(".")
-                out.setdefault(pas or layer, {})[comp] = np.asarray(ch.pixels, np.float32)
-    merged = {}
-    for pas, comps in out.items():
-        keys = sorted(comps, key=lambda c: "XYZWRGBA".find(c) if len(c) == 1 else 99)
-        merged[pas] = comps[keys[0]] if len(keys) == 1 else np.stack([comps[k] for k in keys], -1)
-    return merged
-
-
-def annotations(passes: dict[str, np.ndarray], view: dict[str, Any], data: list[str], *,
-                first: bool = False, last: bool = False) -> dict:
-    """Ground-truth arrays from Cycles' passes and the flow AOVs (see the module docstring
-    for units); ``first`` / ``last``: the first / last rendered frame (no backward /
-    forward flow)."""
-    intr = view["intrinsics"]
-    out = {}
-    missed = passes["Depth"] >= _BG_DEPTH if "Depth" in passes else None
-    if "depth" in data:
-        z = passes["Depth"]
-        h, w = z.shape
-        u = (np.arange(w) + 0.5 - intr["cx"]) / intr["fl_x"]
-        v = (np.arange(h) + 0.5 - intr["cy"]) / intr["fl_y"]
-        ray = np.sqrt(1 + u[None, :] ** 2 + v[:, None] ** 2)
-        d = (z * ray).astype(np.float32)
-        d[z >= _BG_DEPTH] = np.inf
-        out["depth"] = d
-    if "segmentation" in data:
-        out["segmentation"] = np.rint(passes["Object Index"]).astype(np.uint16)
-    if "normal" in data:
-        n = vectors_from_blender(passes["Normal"][..., :3])
-        norm = np.linalg.norm(n, axis=-1, keepdims=True)
-        n = np.where(norm > 1e-6, n / np.maximum(norm, 1e-6), 0)
-        if missed is not None:       # the same first-sample background as depth and ids
-            n[missed] = 0.0
-        out["normal"] = n.astype(np.float32)
-    if "flow" in data:
-        from .flow import AOV_COVER, AOV_NEXT, AOV_PREV, flow_from_aov
-
-        c2w = np.asarray(view["c2w"])
-        cover = passes[AOV_COVER]
-        cover = cover if cover.ndim == 2 else cover[..., 0]
-        for key, aov, none in (("flow_forward", AOV_NEXT, last),
-                               ("flow_backward", AOV_PREV, first)):
-            out[key] = np.zeros(cover.shape + (2,), np.float32) if none else \
-                flow_from_aov(passes[aov][..., :3], cover, c2w, intr)
-    return out
+# ---- passes (read and turned into ground truth by tpadsl_blender.passes) -------------------
 
 
 def set_flow_targets(drawn: list, sim: SimResult, frames: list[int], f: int) -> None:
@@ -406,17 +261,6 @@ def set_flow_targets(drawn: list, sim: SimResult, frames: list[int], f: int) -> 
             if len(p) == len(attr.data):
                 attr.data.foreach_set("vector", p.ravel())
         me.update()
-
-
-def instance_stats(seg: np.ndarray, names: dict[int, str]) -> dict[str, dict[str, Any]]:
-    """Visible pixel count and 2D box ``[u0, v0, u1, v1]`` [px, pixel edges] per object."""
-    out = {}
-    for sid, name in names.items():
-        ys, xs = np.nonzero(seg == sid)
-        out[name] = {"id": sid, "pixels": int(len(xs)),
-                     "bbox": [int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1]
-                     if len(xs) else None}
-    return out
 
 
 def _cpu_s() -> float:
